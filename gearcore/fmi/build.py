@@ -122,6 +122,20 @@ def _sources(kind: str) -> list:
     return files + _gearcore_files(kind)
 
 
+def entry_script(kind: str) -> bytes:
+    """``resources/Gearcore<kind>Entry.py``, the module pythonfmu's binary loads (slavemodule.txt).
+
+    pythonfmu 0.7 re-executes that module's file at every fmi2Instantiate and keeps every
+    class the execution makes, and over-releases the module's namespace once each time
+    (``fmu_base.slave_entry`` says how): the entry therefore defines no class, only binds
+    the slave class imported once from ``Gearcore<kind>.py``, and makes up that reference.
+    """
+    return (f'"""pythonfmu\'s entry for Gearcore{kind} (written by gearcore/fmi/build.py): run at every\n'
+            f'fmi2Instantiate, it binds the class of Gearcore{kind}.py, imported once (fmu_base.slave_entry)."""\n'
+            "from fmu_base import slave_entry\n"
+            f'Gearcore{kind} = slave_entry("Gearcore{kind}", globals())\n').encode()
+
+
 def source_hash(kind: str) -> str:
     """Hash of everything that goes into the FMU of ``kind`` (sources, the shim, pythonfmu)."""
     import pythonfmu
@@ -130,6 +144,7 @@ def source_hash(kind: str) -> str:
     for f in _sources(kind):
         h.update(str(f.relative_to(PACKAGE)).encode())
         h.update(f.read_bytes())
+    h.update(entry_script(kind))
     h.update(guard_binary().read_bytes())  # a rebuilt shim rebuilds the FMUs
     h.update(pythonfmu.__version__.encode())
     return h.hexdigest()
@@ -247,7 +262,9 @@ def build_fmu(kind: str, out_dir, force: bool = False) -> tuple:
     entries["resources/guard.txt"] = guard_table(entries["modelDescription.xml"])
     entries[f"resources/Gearcore{kind}.py"] = (SLAVES / f"Gearcore{kind}.py").read_bytes()
     entries["resources/fmu_base.py"] = (SLAVES / "fmu_base.py").read_bytes()
-    entries["resources/slavemodule.txt"] = f"Gearcore{kind}".encode()
+    # pythonfmu runs the entry, not the slave script, at every instantiation (entry_script)
+    entries[f"resources/Gearcore{kind}Entry.py"] = entry_script(kind)
+    entries["resources/slavemodule.txt"] = f"Gearcore{kind}Entry".encode()
     for f in _gearcore_files(kind):  # only what the slave imports
         entries[f"resources/gearcore/{f.relative_to(PACKAGE).as_posix()}"] = f.read_bytes()
     here = Path(pythonfmu.__file__).parent

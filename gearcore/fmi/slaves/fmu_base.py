@@ -155,10 +155,51 @@ _SHARED: dict = {}
 
 
 def shared(key: str, variables) -> tuple:
-    """The variable table of a kind, made once per process: pythonfmu 0.7 re-executes the
-    slave script at every instantiation and keeps each class it made, so the table a class
-    holds is the one shared tuple (about 100 KB for GearMesh) instead of a new copy."""
+    """The variable table of a kind, made once per process (one tuple however often the slave
+    script runs: :func:`slave_entry` makes pythonfmu run it once, and so does the build)."""
     return _SHARED.setdefault(key, tuple(variables))
+
+
+#: The entry scripts' namespaces, one reference per execution (see :func:`slave_entry`).
+_ENTRY_NAMESPACES: list = []
+
+
+def slave_entry(module: str, namespace: dict) -> type:
+    """The slave class ``module.module``, for the FMU's entry script (issue 11, no leak).
+
+    pythonfmu 0.7's ``findClass`` (``PySlaveInstance.cpp``), run by every fmi2Instantiate:
+
+    1. inserts the resources folder at ``sys.path[0]`` (a new entry every time);
+    2. imports the module named in ``resources/slavemodule.txt`` (cached after the first),
+       then compiles that module's file again and executes it with the module's ``__dict__``
+       as globals and a fresh dict as locals;
+    3. for every class in those locals takes ``PySequence_List(cls.__mro__)`` and the repr of
+       each base, and never releases them: each class the script defines is kept forever,
+       with its methods, their freshly compiled code objects and its class dict (8-41 KB an
+       instantiation: 1000 cycles of GearMesh left 1000 GearcoreGearMesh classes and 40 MB);
+    4. fetches the class by name from the module (the first import's class, not the new one)
+       and ``Py_DECREF``s the module's ``__dict__``, a borrowed reference: one reference lost
+       per instantiation, made up until now only by the leaked classes' methods (whose
+       globals it is).  A script whose classes define no function loses its namespace after
+       a few instantiations and the host crashes (the "stub slave" segfault, the
+       Motor/Load crash of commit 8eb6eac).
+
+    So the script pythonfmu runs is a three-line entry (``resources/Gearcore<Kind>Entry.py``,
+    written by ``gearcore/fmi/build.py``) that only binds the real slave class, imported once
+    per process, under its name: each re-execution then makes no class (what stays is the MRO
+    list of the existing class and five repr strings, about 1 KB), and pins the entry's
+    namespace once here, exactly the reference that findClass then drops.  The duplicates
+    of ``sys.path[0]`` (the folder pythonfmu just inserted) are removed, so sys.path stays
+    flat; the first occurrence wins an import anyway, so this changes no lookup.
+    """
+    import importlib
+
+    _ENTRY_NAMESPACES.append(namespace)
+    if sys.path:
+        first = sys.path[0]
+        if first in sys.path[1:]:
+            sys.path[1:] = [p for p in sys.path[1:] if p != first]
+    return getattr(importlib.import_module(module), module)
 
 
 _TYPES = {"Real": Real, "Integer": Integer, "String": String, "Boolean": Boolean}
@@ -183,10 +224,6 @@ class GearcoreSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        # pythonfmu 0.7 puts the resources folder on sys.path at every instantiation: keep
-        # one entry of each path, so 1000 instantiations do not leave 1000 entries
-        seen = set()
-        sys.path[:] = [x for x in sys.path if not (x in seen or seen.add(x))]
         self.values = {}
         self._unchecked = True
         self._initialized = False
