@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import sys
+import weakref
 from dataclasses import dataclass
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement
@@ -251,27 +252,38 @@ class GearcoreSlave(Fmi2Slave):
         self._settable = {v.name for v in self.VARIABLES if v.causality == INPUT and v.type == "Real"}
 
     # --- variables ---------------------------------------------------------------------
+    # The getters and setters pythonfmu keeps in self.vars reach the instance through a weak
+    # reference (or only through self.values): a closure over self would make every
+    # instance a reference cycle, which fmi2FreeInstance (pythonfmu drops its one reference)
+    # does not free; it would wait, with its model, for the next full garbage collection
+    # (issue 11: RSS then grows for hundreds of instantiate/free cycles before it levels).
     def _getter(self, var: Var):
         name = var.name
+        me = weakref.ref(self)
         if name == "failed":
-            return lambda: bool(self._failure)
+            return lambda: bool(me()._failure)
         if var.causality == OUTPUT and self.FEEDTHROUGH:
             def get_value():
-                if self._dirty and self._initialized and not self._failure:
-                    self._refresh()
-                return self.values[name]
+                s = me()
+                if s._dirty and s._initialized and not s._failure:
+                    s._refresh()
+                return s.values[name]
             return get_value
-        return lambda: self.values[name]
+        values = self.values  # never rebound: updated in place
+        return lambda: values[name]
 
     def _setter(self, var: Var):
+        me = weakref.ref(self)
+
         def set_value(value):
-            if var.causality == PARAMETER and self._initialized:
-                self.log(f"{var.name}: a parameter cannot change after initialization",
-                         Fmi2Status.warning)
+            s = me()
+            if var.causality == PARAMETER and s._initialized:
+                s.log(f"{var.name}: a parameter cannot change after initialization",
+                      Fmi2Status.warning)
                 return
-            self.values[var.name] = value
-            self._dirty = True
-            self._unchecked = True
+            s.values[var.name] = value
+            s._dirty = True
+            s._unchecked = True
         return set_value
 
     def __getitem__(self, name):
