@@ -31,10 +31,14 @@ Two pythonfmu 0.7 defects shape this harness (see the test modules for reproduct
   ``GearcoreLoad.py`` before commit 8eb6eac -- loses its module dict at the first
   instantiation, and the second instantiation in the process reads freed memory ("Failed
   to instantiate model", ``free(): invalid pointer`` or SIGSEGV).
+  Since the FMUs run an entry script (``resources/Gearcore<Kind>Entry.py``, named in
+  ``slavemodule.txt``; ``fmu_base.slave_entry``) that defines no class and makes up that
+  reference itself, the slave script is executed once per process and its classes are not
+  leaked (``test_fmu_leak.py``).
   ``test_fmu_lifecycle.test_reinstantiation_in_a_fresh_process`` guards this in clean
-  subprocesses; in this process ``pin_slave_modules`` holds extra references to every
-  slave module's dict, so that such a regression fails that test instead of crashing the
-  whole session.
+  subprocesses; in this process ``pin_slave_modules`` holds extra references to the dict
+  of every module pythonfmu loads, so that such a regression fails that test instead of
+  crashing the whole session.
 """
 
 from __future__ import annotations
@@ -74,9 +78,9 @@ def load_fmus(paths: dict, root) -> dict:
 def pin_slave_modules(fmu_dirs: dict, references: int = 100_000) -> None:
     """Work around pythonfmu 0.7's over-released module dict (module docstring)."""
     for kind, (_, unzipdir) in fmu_dirs.items():
-        name = f"Gearcore{kind}"
+        resources = str(Path(unzipdir) / "resources")
+        name = (Path(resources) / "slavemodule.txt").read_text().strip()  # what findClass loads
         if name not in sys.modules:
-            resources = str(Path(unzipdir) / "resources")
             sys.path.insert(0, resources)
             try:
                 importlib.import_module(name)

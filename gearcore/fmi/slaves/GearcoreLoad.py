@@ -12,10 +12,10 @@ class GearcoreLoad(GearcoreSlave):
     VARIABLES = shared("Load", rotor_variables(0.05, "constant_torque", 28.448, 35.19, "resisting"))
     SIGN = -1.0
 
-    # Shared rotor code (fmu_base), called from methods defined here.  The methods also keep
-    # the module's namespace referenced: pythonfmu 0.7 releases the slave module's __dict__
-    # once too often at every instantiation (findClass), and a slave script that defines no
-    # function of its own crashes the host at its second instantiation.
+    # Shared rotor code (fmu_base), called from methods defined here.  (While pythonfmu 0.7
+    # re-executed this script at every instantiation, these methods were what kept the
+    # module's __dict__ alive against findClass's extra Py_DECREF; the FMU's entry script,
+    # fmu_base.slave_entry, now makes up that reference.)
     def build(self):
         fmu_base.rotor_build(self)
 

@@ -177,13 +177,14 @@ def slave_entry(module: str, namespace: dict) -> type:
     3. for every class in those locals takes ``PySequence_List(cls.__mro__)`` and the repr of
        each base, and never releases them: each class the script defines is kept forever,
        with its methods, their freshly compiled code objects and its class dict (8-41 KB an
-       instantiation: 1000 cycles of GearMesh left 1000 GearcoreGearMesh classes and 40 MB);
+       instantiation: 1000 cycles of GearMesh left 1001 GearcoreGearMesh classes and 32 MB
+       more RSS over the last 800; benchmarks/bench_leak.py);
     4. fetches the class by name from the module (the first import's class, not the new one)
        and ``Py_DECREF``s the module's ``__dict__``, a borrowed reference: one reference lost
        per instantiation, made up until now only by the leaked classes' methods (whose
-       globals it is).  A script whose classes define no function loses its namespace after
-       a few instantiations and the host crashes (the "stub slave" segfault, the
-       Motor/Load crash of commit 8eb6eac).
+       globals it is).  A script whose classes define no function loses its namespace at
+       its first instantiation and the host crashes at the second (the "stub slave"
+       segfault, the Motor/Load crash of commit 8eb6eac).
 
     So the script pythonfmu runs is a three-line entry (``resources/Gearcore<Kind>Entry.py``,
     written by ``gearcore/fmi/build.py``) that only binds the real slave class, imported once
@@ -605,8 +606,9 @@ def coupling_warnings(slave, ports, far_names):
 
 # --- rotor bodies (Motor and Load FMUs) --------------------------------------------------
 # Shared by the Motor and Load slaves, which call these functions from methods defined in
-# their own modules: pythonfmu 0.7 crashes the host at (re-)instantiation when a slave
-# class takes its methods from another module (a shared base class or mixin).
+# their own modules.  (That was needed while pythonfmu 0.7 re-executed the slave scripts
+# themselves: a slave class without methods of its own crashed the host at its second
+# instantiation.  The entry script, slave_entry, removed the cause; the layout stays.)
 
 #: The FMU offers no "curve" law: a torque-speed table has no place among scalar parameters.
 LAWS = "constant_torque | speed_control | induction | polynomial"
