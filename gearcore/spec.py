@@ -20,11 +20,11 @@ else:  # pragma: no cover
 from .errors import ParameterError
 from .geometry import BevelPair, CylindricalPair
 from .material import Material
-from .stiffness import (Chipping, MeshStiffnessModel, RootCrack, Spall, TabulatedStiffness,
-                        ToothBreakage)
+from .stiffness import MeshStiffnessModel, TabulatedStiffness
+from .stiffness.faults import FAULT_TYPES, fault_fields
 
 PAIR_KINDS = ("spur", "helical", "bevel")
-FAULT_KINDS = ("crack", "spall", "breakage", "chipping", "table")
+FAULT_KINDS = (*FAULT_TYPES, "table")
 MM, DEG, GPA = 1e-3, math.pi / 180.0, 1e9
 
 
@@ -94,15 +94,12 @@ STIFFNESS_KEYS = {"slices": "face-width slices", "points_per_mesh": "samples per
                   "mesh_periods": "mesh periods to cover (default: a revolution of the faulty gear)",
                   "gwma_sigma_deg": "Gaussian-weighted moving average sigma, deg of pinion angle"}
 META_KEYS = {"name": "title", "description": "free text", "source": "where the data come from"}
+TABLE_KEYS = {"kind", "file", "span", "gwma_sigma_deg"}
+#: The file keys of each fault kind, from the kinds' declarations (gearcore.fields).
 FAULT_KEYS = {
-    "crack": {"kind", "gear", "tooth", "depth_mm", "angle_deg", "face_start_mm", "face_end_mm",
-              "depth_profile"},
-    "spall": {"kind", "gear", "tooth", "profile_extent_mm", "face_extent_mm", "profile_center_mm",
-              "face_center_mm"},
-    "breakage": {"kind", "gear", "tooth", "face_start_mm", "face_end_mm"},
-    "chipping": {"kind", "gear", "tooth", "height_mm", "height_fraction", "face_start_mm",
-                 "face_end_mm"},
-    "table": {"kind", "file", "span", "gwma_sigma_deg"},
+    **{kind: {"kind"} | {f.key for f in cls.FIELDS} | {f.fraction_key for f in cls.FIELDS if f.fraction_key}
+       for kind, cls in FAULT_TYPES.items()},
+    "table": TABLE_KEYS,
 }
 TOP_KEYS = {"pair": "", "material": "", "fault": "", "stiffness": "", "meta": ""}
 
@@ -121,11 +118,7 @@ _RENAME = {
     "transverse_contact_ratio": ("pair (transverse contact ratio)", 1),
     "youngs_modulus": ("material.youngs_modulus_GPa", 1 / GPA),
     "poisson_ratio": ("material.poisson_ratio", 1),
-    "depth": ("depth_mm", 1 / MM), "angle": ("angle_deg", 1 / DEG),
-    "face_start": ("face_start_mm", 1 / MM), "face_end": ("face_end_mm", 1 / MM),
-    "profile_extent": ("profile_extent_mm", 1 / MM), "face_extent": ("face_extent_mm", 1 / MM),
-    "profile_center": ("profile_center_mm", 1 / MM), "face_center": ("face_center_mm", 1 / MM),
-    "height": ("height_mm", 1 / MM),
+    **{name: (f.key, 1 / f.scale) for name, (f, _) in fault_fields().items()},
 }
 
 
@@ -360,12 +353,6 @@ def _parse_faults(faults, pair, base_dir: Path) -> tuple:
     return tuple(out)
 
 
-def _opt_mm(f, key, name, **kw):
-    if name not in f:
-        return None
-    return _number(f"{key}.{name}", f[name], **kw) * MM
-
-
 def _build_fault(kind, f, key, pair, base_dir):
     if kind == "table":
         if "file" not in f or not isinstance(f["file"], str):
@@ -379,49 +366,36 @@ def _build_fault(kind, f, key, pair, base_dir):
             return TabulatedStiffness.from_csv(path, span, sigma * DEG)
         except ParameterError as err:
             raise ParameterError(f"{key}.{err.name}", err.value, err.allowed) from None
-    gear = _string(f"{key}.gear", f.get("gear", "pinion"), ("pinion", "gear"))
-    tooth = _number(f"{key}.tooth", f.get("tooth", 0), integer=True, nonnegative=True)
-    z = _gear_teeth(pair, gear)
-    if tooth >= z:
-        raise ParameterError(f"{key}.tooth", tooth,
-                             f"fault on a tooth that does not exist: the {gear} has teeth 0..{z - 1}")
-    face = {}
-    for name, arg in (("face_start_mm", "face_start"), ("face_end_mm", "face_end")):
-        v = _opt_mm(f, key, name, nonnegative=True)
-        if v is not None:
-            face[arg] = v
-    if kind == "crack":
-        if "depth_mm" not in f:
-            raise ParameterError(f"{key}.depth_mm", None, "missing: crack depth in mm")
-        depth = _number(f"{key}.depth_mm", f["depth_mm"], positive=True) * MM
-        angle = _number(f"{key}.angle_deg", f.get("angle_deg", 90.0), positive=True) * DEG
-        profile = _string(f"{key}.depth_profile", f.get("depth_profile", "uniform"),
-                          ("uniform", "linear", "parabolic"))
-        return RootCrack(gear, tooth, depth, angle, depth_profile=profile, **face)
-    if kind == "spall":
-        for required in ("profile_extent_mm", "face_extent_mm"):
-            if required not in f:
-                raise ParameterError(f"{key}.{required}", None, "missing (mm)")
-        return Spall(gear, tooth, _opt_mm(f, key, "profile_extent_mm", positive=True),
-                     _opt_mm(f, key, "face_extent_mm", positive=True),
-                     _opt_mm(f, key, "profile_center_mm") or 0.0,
-                     _opt_mm(f, key, "face_center_mm", nonnegative=True))
-    if kind == "breakage":
-        return ToothBreakage(gear, tooth, **face)
-    # chipping
-    if ("height_mm" in f) == ("height_fraction" in f):
-        raise ParameterError(f"{key}.height_mm", f.get("height_mm"),
-                             "give exactly one of height_mm or height_fraction (of the whole depth)")
-    if "height_mm" in f:
-        height = _number(f"{key}.height_mm", f["height_mm"], positive=True) * MM
-    else:
-        frac = _number(f"{key}.height_fraction", f["height_fraction"], positive=True)
-        if frac >= 1.0:
-            raise ParameterError(f"{key}.height_fraction", frac, "must lie in (0, 1)")
-        ref = pair.virtual_pair if isinstance(pair, BevelPair) else pair
-        g = ref.pinion if gear == "pinion" else ref.gear
-        depth = g.tip_radius - g.root_radius
-        if isinstance(pair, BevelPair):
-            depth *= pair.mean_cone_distance / pair.outer_cone_distance
-        height = frac * depth
-    return Chipping(gear, tooth, height, **face)
+    cls = FAULT_TYPES[kind]
+    kw = {}
+    for fld in cls.FIELDS:
+        name = f"{key}.{fld.key}"
+        if fld.fraction_key and (fld.key in f) == (fld.fraction_key in f):
+            raise ParameterError(name, f.get(fld.key), f"give exactly one of {fld.key} or "
+                                 f"{fld.fraction_key} (of the whole tooth depth)")
+        if fld.key in f:
+            kw[fld.name] = fld.from_file(f[fld.key], name)
+        elif fld.fraction_key and fld.fraction_key in f:
+            frac = _number(f"{key}.{fld.fraction_key}", f[fld.fraction_key], positive=True)
+            if frac >= 1.0:
+                raise ParameterError(f"{key}.{fld.fraction_key}", frac, "must lie in (0, 1)")
+            kw[fld.name] = frac * _whole_depth(pair, kw["gear"])
+        elif fld.required:
+            raise ParameterError(name, None, f"missing: {fld.description}, {fld.file_unit}")
+        elif fld.default is not None:
+            kw[fld.name] = fld.default
+    z = _gear_teeth(pair, kw["gear"])
+    if kw["tooth"] >= z:
+        raise ParameterError(f"{key}.tooth", kw["tooth"],
+                             f"fault on a tooth that does not exist: the {kw['gear']} has teeth 0..{z - 1}")
+    return cls(**kw)
+
+
+def _whole_depth(pair, gear: str) -> float:
+    """Whole tooth depth of ``gear`` (bevel: at the mean cone distance), m."""
+    ref = pair.virtual_pair if isinstance(pair, BevelPair) else pair
+    g = ref.pinion if gear == "pinion" else ref.gear
+    depth = g.tip_radius - g.root_radius
+    if isinstance(pair, BevelPair):
+        depth *= pair.mean_cone_distance / pair.outer_cone_distance
+    return depth

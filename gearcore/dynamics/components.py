@@ -12,25 +12,21 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import ClassVar
 
-import numpy as np
+from ..errors import require
+from ..fields import Field, check_fields
 
-from ..errors import require, require_finite_positive
-from ..geometry import BevelPair
-from ..stiffness import MeshStiffnessModel
-from .laws import LAW_NAMES
+try:
+    import numpy as np
 
+    from ..geometry import BevelPair
+    from ..stiffness import MeshStiffnessModel
+except ImportError:  # pragma: no cover - the declarations below still import (FMU variable
+    np = BevelPair = MeshStiffnessModel = None  # tables); an FMU reports the missing package by name
 
-def _nonneg(name, v):
-    require(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0,
-            name, v, "must be a finite number >= 0")
-    return float(v)
-
-
-def _finite(name, v):
-    require(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v),
-            name, v, "must be a finite number")
-    return float(v)
+#: Torque-law names and their codes in the compiled laws (gearcore.dynamics.laws LAW_*).
+LAW_NAMES = {"constant_torque": 0, "speed_control": 1, "curve": 2, "induction": 3, "polynomial": 4}
 
 
 @dataclass(frozen=True)
@@ -81,16 +77,33 @@ class TorqueLaw:
     curve_speed: tuple = ()
     curve_torque: tuple = ()
 
+    FIELDS: ClassVar[tuple] = (
+        Field("kind", "1", "torque law", type="String", default="constant_torque",
+              choices=tuple(LAW_NAMES), key="law", fmu="law"),
+        Field("torque", "N.m", "constant (or feed-forward) torque", default=0.0, key="torque_N_m"),
+        Field("speed", "rad/s", "reference speed (speed_control) or synchronous speed (induction); "
+              "in a system file it defaults to system.input_speed_rpm", default=0.0, file_unit="rpm"),
+        Field("kp", "N.m.s/rad", "proportional gain of the speed controller", default=0.0,
+              key="kp_N_m_s_per_rad", min=0.0),
+        Field("ki", "N.m/rad", "integral gain of the speed controller", default=0.0,
+              key="ki_N_m_per_rad", min=0.0),
+        Field("torque_limit", "N.m", "controller torque limit, or breakdown torque (induction)",
+              default=math.inf, key="torque_limit_N_m", min=0.0, min_open=True, allow_inf=True,
+              inf_as=1e12),
+        Field("breakdown_slip", "1", "slip at the breakdown torque (induction)", default=0.2,
+              min=0.0, max=1.0),
+        Field("viscous", "N.m.s/rad", "linear speed coefficient (polynomial)", default=0.0,
+              key="viscous_N_m_s_per_rad"),
+        Field("quadratic", "N.m.s2/rad2", "quadratic speed coefficient (polynomial)", default=0.0,
+              key="quadratic_N_m_s2_per_rad2"),
+        Field("curve_speed", "rad/s", "speeds of the torque-speed table (curve)", type="RealList",
+              default=(), file_unit="rpm"),
+        Field("curve_torque", "N.m", "torques of the torque-speed table (curve)", type="RealList",
+              default=(), key="curve_torque_N_m"),
+    )
+
     def __post_init__(self):
-        require(self.kind in LAW_NAMES, "law", self.kind, f"must be one of {', '.join(LAW_NAMES)}")
-        _finite("torque", self.torque)
-        _finite("speed", self.speed)
-        _nonneg("kp", self.kp)
-        _nonneg("ki", self.ki)
-        require(isinstance(self.torque_limit, (int, float)) and self.torque_limit > 0, "torque_limit",
-                self.torque_limit, "must be a number > 0 N.m")
-        _finite("viscous", self.viscous)
-        _finite("quadratic", self.quadratic)
+        check_fields(self, self.FIELDS)
         if self.kind == "speed_control":
             require(self.speed > 0, "speed", self.speed, "must be > 0 rad/s for speed control")
             require(self.kp > 0, "kp", self.kp, "must be > 0 N.m.s/rad for speed control")
@@ -135,6 +148,9 @@ class TorqueLaw:
                          self.curve_torque)
 
 
+ROTOR_INERTIA = Field("inertia", "kg.m2", "rotor inertia J", key="inertia_kg_m2", min=0.0, min_open=True)
+
+
 @dataclass(frozen=True)
 class Motor:
     """Driving machine: a rotor inertia with a torque law (a body).
@@ -152,11 +168,12 @@ class Motor:
     inertia: float
     law: TorqueLaw = field(default_factory=TorqueLaw)
 
-    kind = "Motor"
-    ports = {"flange": "rotational"}
+    kind: ClassVar[str] = "Motor"
+    ports: ClassVar[dict] = {"flange": "rotational"}
+    FIELDS: ClassVar[tuple] = (ROTOR_INERTIA,)
 
     def __post_init__(self):
-        require_finite_positive("inertia", self.inertia, "kg.m^2")
+        check_fields(self, self.FIELDS)
 
 
 @dataclass(frozen=True)
@@ -176,11 +193,12 @@ class Load:
     inertia: float
     law: TorqueLaw = field(default_factory=TorqueLaw)
 
-    kind = "Load"
-    ports = {"flange": "rotational"}
+    kind: ClassVar[str] = "Load"
+    ports: ClassVar[dict] = {"flange": "rotational"}
+    FIELDS: ClassVar[tuple] = (ROTOR_INERTIA,)
 
     def __post_init__(self):
-        require_finite_positive("inertia", self.inertia, "kg.m^2")
+        check_fields(self, self.FIELDS)
 
 
 @dataclass(frozen=True)
@@ -201,12 +219,17 @@ class Shaft:
     stiffness: float
     damping: float = 0.0
 
-    kind = "Shaft"
-    ports = {"flange_a": "rotational", "flange_b": "rotational"}
+    kind: ClassVar[str] = "Shaft"
+    ports: ClassVar[dict] = {"flange_a": "rotational", "flange_b": "rotational"}
+    FIELDS: ClassVar[tuple] = (
+        Field("stiffness", "N.m/rad", "torsional stiffness k", key="stiffness_N_m_per_rad",
+              min=0.0, min_open=True),
+        Field("damping", "N.m.s/rad", "torsional damping c", default=0.0, key="damping_N_m_s_per_rad",
+              min=0.0),
+    )
 
     def __post_init__(self):
-        require_finite_positive("stiffness", self.stiffness, "N.m/rad")
-        _nonneg("damping", self.damping)
+        check_fields(self, self.FIELDS)
 
 
 @dataclass(frozen=True)
@@ -226,12 +249,17 @@ class Bearing:
     stiffness: float
     damping: float = 0.0
 
-    kind = "Bearing"
-    ports = {"body": "translational"}
+    kind: ClassVar[str] = "Bearing"
+    ports: ClassVar[dict] = {"body": "translational"}
+    FIELDS: ClassVar[tuple] = (
+        Field("stiffness", "N/m", "support stiffness k in every direction", key="stiffness_N_per_m",
+              min=0.0, min_open=True),
+        Field("damping", "N.s/m", "support damping c in every direction", default=0.0,
+              key="damping_N_s_per_m", min=0.0),
+    )
 
     def __post_init__(self):
-        require_finite_positive("stiffness", self.stiffness, "N/m")
-        _nonneg("damping", self.damping)
+        check_fields(self, self.FIELDS)
 
 
 #: Degree-of-freedom variants of a gear stage and the translations of each gear.
@@ -295,31 +323,47 @@ class GearStage:
     friction: float = 0.0
     points_per_mesh: int = 64
 
-    kind = "GearStage"
+    kind: ClassVar[str] = "GearStage"
+    #: Every field but ``stiffness`` (the pair, material and faults: gearcore.spec, faults FIELDS).
+    FIELDS: ClassVar[tuple] = (
+        *[Field(f"{g}_{q}", unit, f"{what} of the {g}", key=f"{g}_{q}_{unit.replace('.', '_')}",
+                fmu=f"{g}.{q}", min=0.0, min_open=True)
+          for q, unit, what in (("mass", "kg", "mass (translational DOFs)"),
+                                ("inertia", "kg.m2", "polar moment of inertia")) for g in ("pinion", "gear")],
+        Field("dof", "1", "DOF variant (the translating ones need bearings)", type="String",
+              default="torsional", choices=tuple(DOF_VARIANTS)),
+        Field("mesh_damping", "N.s/m", "constant mesh damping c_m", default=0.0,
+              key="mesh_damping_N_s_per_m", min=0.0),
+        Field("mesh_damping_ratio", "1", "mesh damping ratio zeta, c_m = 2 zeta sqrt(k_mean m_e)",
+              default=0.0, min=0.0),
+        Field("mesh_damping_factor", "s", "stiffness-proportional mesh damping beta, c_m = beta k(t)",
+              default=0.0, key="mesh_damping_factor_s", min=0.0),
+        Field("backlash", "m", "total backlash 2b along the line of action", default=0.0,
+              file_unit="um", min=0.0),
+        Field("te_amplitude", "m", "static transmission error amplitude", default=0.0,
+              file_unit="um", min=0.0),
+        Field("te_harmonic", "1", "mesh harmonic of the static transmission error", type="Integer",
+              default=1, min=1),
+        Field("te_phase", "rad", "phase of the static transmission error", default=0.0, file_unit="deg"),
+        Field("friction", "1", "Coulomb tooth-friction coefficient mu (seed 003)", default=0.0,
+              key="friction_coefficient", min=0.0, max=0.5, max_open=True),
+        Field("points_per_mesh", "1", "stiffness table samples per mesh period", type="Integer",
+              default=64, min=8, max=4096),
+    )
 
     def __post_init__(self):
         require(isinstance(self.stiffness, MeshStiffnessModel), "stiffness", type(self.stiffness).__name__,
                 "must be a MeshStiffnessModel")
-        for n in ("pinion_mass", "gear_mass", "pinion_inertia", "gear_inertia"):
-            require_finite_positive(n, getattr(self, n), "kg" if "mass" in n else "kg.m^2")
-        require(self.dof in DOF_VARIANTS, "dof", self.dof, f"must be one of {', '.join(DOF_VARIANTS)}")
+        check_fields(self, self.FIELDS)
         if self.dof == "bevel8":
             require(self.stiffness.is_bevel, "dof", self.dof, "bevel8 needs a bevel pair")
         elif self.stiffness.is_bevel:
             require(self.dof in ("torsional", "bevel8"), "dof", self.dof,
                     "a bevel pair takes dof 'torsional' or 'bevel8'")
-        for n in ("mesh_damping", "mesh_damping_ratio", "mesh_damping_factor", "backlash",
-                  "te_amplitude", "friction"):
-            _nonneg(n, getattr(self, n))
         require(sum(v > 0 for v in (self.mesh_damping, self.mesh_damping_ratio,
                                     self.mesh_damping_factor)) <= 1, "mesh_damping",
                 (self.mesh_damping, self.mesh_damping_ratio, self.mesh_damping_factor),
                 "give one of mesh_damping, mesh_damping_ratio, mesh_damping_factor")
-        require(self.friction < 0.5, "friction", self.friction, "must lie in [0, 0.5)")
-        require(isinstance(self.te_harmonic, int) and self.te_harmonic >= 1, "te_harmonic",
-                self.te_harmonic, "must be an integer >= 1")
-        require(isinstance(self.points_per_mesh, int) and 8 <= self.points_per_mesh <= 4096,
-                "points_per_mesh", self.points_per_mesh, "must be an integer in [8, 4096]")
 
     @property
     def ports(self) -> dict:

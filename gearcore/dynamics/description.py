@@ -36,31 +36,20 @@ from .system import Connection, System
 RPM = 2.0 * math.pi / 60.0
 DEG = math.pi / 180.0
 
-_LAW_KEYS = {
-    "law": ("kind", None), "torque_N_m": ("torque", 1.0), "speed_rpm": ("speed", RPM),
-    "kp_N_m_s_per_rad": ("kp", 1.0), "ki_N_m_per_rad": ("ki", 1.0),
-    "torque_limit_N_m": ("torque_limit", 1.0), "breakdown_slip": ("breakdown_slip", 1.0),
-    "viscous_N_m_s_per_rad": ("viscous", 1.0), "quadratic_N_m_s2_per_rad2": ("quadratic", 1.0),
-    "curve_speed_rpm": ("curve_speed", RPM), "curve_torque_N_m": ("curve_torque", 1.0),
-}
+def _keys(*fields) -> dict:
+    return {f.key: f for f in fields}
+
+
+_LAW_KEYS = _keys(*TorqueLaw.FIELDS)
+#: Every file key of each component type and its declaration (gearcore.fields.Field; None:
+#: handled apart), derived from the components' FIELDS.
 COMPONENT_KEYS = {
-    "Motor": {"type": None, "inertia_kg_m2": ("inertia", 1.0), **_LAW_KEYS},
-    "Load": {"type": None, "inertia_kg_m2": ("inertia", 1.0), **_LAW_KEYS},
-    "Shaft": {"type": None, "stiffness_N_m_per_rad": ("stiffness", 1.0),
-              "damping_N_m_s_per_rad": ("damping", 1.0)},
-    "Bearing": {"type": None, "stiffness_N_per_m": ("stiffness", 1.0),
-                "damping_N_s_per_m": ("damping", 1.0)},
-    "GearStage": {
-        "type": None, "dof": ("dof", None),
-        "pinion_mass_kg": ("pinion_mass", 1.0), "gear_mass_kg": ("gear_mass", 1.0),
-        "pinion_inertia_kg_m2": ("pinion_inertia", 1.0), "gear_inertia_kg_m2": ("gear_inertia", 1.0),
-        "mesh_damping_N_s_per_m": ("mesh_damping", 1.0), "mesh_damping_ratio": ("mesh_damping_ratio", 1.0),
-        "mesh_damping_factor_s": ("mesh_damping_factor", 1.0), "backlash_um": ("backlash", 1e-6),
-        "te_amplitude_um": ("te_amplitude", 1e-6), "te_harmonic": ("te_harmonic", None),
-        "te_phase_deg": ("te_phase", DEG), "friction_coefficient": ("friction", 1.0),
-        "points_per_mesh": ("points_per_mesh", None),
-        "pair": None, "material": None, "stiffness": None,
-    },
+    "Motor": {"type": None, **_keys(*Motor.FIELDS), **_LAW_KEYS},
+    "Load": {"type": None, **_keys(*Load.FIELDS), **_LAW_KEYS},
+    "Shaft": {"type": None, **_keys(*Shaft.FIELDS)},
+    "Bearing": {"type": None, **_keys(*Bearing.FIELDS)},
+    "GearStage": {"type": None, **_keys(*GearStage.FIELDS), "pair": None, "material": None,
+                  "stiffness": None},
 }
 SYSTEM_KEYS = {"name", "description", "input_speed_rpm", "duration_s", "sample_rate_Hz",
                "settle_s", "signal"}
@@ -239,38 +228,23 @@ def _kwargs(name, table, kind):
         if k not in allowed:
             raise ParameterError(f"{name}.{k}", v, f"unknown key for {kind}; allowed: "
                                                     f"{', '.join(a for a in allowed if a != 'type')}")
-        spec = allowed[k]
-        if spec is None:
-            continue
-        field_name, factor = spec
-        if factor is None:
-            out[field_name] = v
-        elif isinstance(v, list):
-            out[field_name] = tuple(_num(f"{name}.{k}", x) * factor for x in v)
-        else:
-            out[field_name] = _num(f"{name}.{k}", v) * factor
+        fld = allowed[k]
+        if fld is not None:
+            out[fld.name] = fld.from_file(v, f"{name}.{k}")
     return out
 
 
-_FIELD_TO_KEY = {}
-for _kind, _keys in COMPONENT_KEYS.items():
-    for _k, _spec in _keys.items():
-        if _spec:
-            _FIELD_TO_KEY[(_kind, _spec[0])] = (_k, _spec[1])
-_FIELD_TO_KEY[("Motor", "kind")] = ("law", None)
-_FIELD_TO_KEY[("Load", "kind")] = ("law", None)
-
-
 def _component_error(name, kind, err: ParameterError) -> ParameterError:
-    key, factor = _FIELD_TO_KEY.get((kind, err.name), (err.name, None))
-    value = err.value
-    if isinstance(value, float) and factor not in (None, 1.0):
-        value = value / factor
-    return ParameterError(f"{name}.{key}", value, err.allowed)
+    """A library error renamed to the file key, its value in the file's unit."""
+    for fld in COMPONENT_KEYS[kind].values():
+        if fld is not None and fld.name == err.name:
+            allowed = fld.allowed(in_file=True) if err.allowed == fld.allowed() else err.allowed
+            return ParameterError(f"{name}.{fld.key}", fld.to_file(err.value), allowed)
+    return ParameterError(f"{name}.{err.name}", err.value, err.allowed)
 
 
 def _build_law(name, kind, kw, input_speed):
-    law_kw = {k: kw.pop(k) for k in list(kw) if k in {s[0] for s in _LAW_KEYS.values()}}
+    law_kw = {k: kw.pop(k) for k in list(kw) if k in {f.name for f in TorqueLaw.FIELDS}}
     if law_kw.get("kind") in ("speed_control", "induction") and "speed" not in law_kw:
         law_kw["speed"] = input_speed
     try:

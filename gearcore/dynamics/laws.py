@@ -28,8 +28,8 @@ LAW_INDUCTION = 3       # Kloss: T = 2 T_b / (s/s_b + s_b/s), s = (w_s - w) / w_
 LAW_POLYNOMIAL = 4      # T = p0 + p1 w + p2 w |w|  (brake + viscous + fan, seed 004's load)
 LAW_RAMP = 5            # T = p0 + p1 t  (an outside torque linear in time: FMU port coupling)
 
-LAW_NAMES = {"constant_torque": LAW_CONSTANT, "speed_control": LAW_SPEED_CONTROL,
-             "curve": LAW_CURVE, "induction": LAW_INDUCTION, "polynomial": LAW_POLYNOMIAL}
+# the names of these codes are declared with the TorqueLaw parameters
+# (gearcore.dynamics.components.LAW_NAMES; tests/dynamics check both agree)
 
 # mesh damping modes
 DAMP_CONSTANT = 0       # c

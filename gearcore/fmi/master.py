@@ -14,7 +14,6 @@ The FMUs are driven through FMPy's low-level API (``fmpy.fmi2.FMU2Slave``).
 
 from __future__ import annotations
 
-import math
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,7 +28,6 @@ from ..dynamics.system import System
 from .. import interrupt
 from ..errors import GearcoreError, ParameterError, require
 from ..geometry import BevelPair
-from ..stiffness import Chipping, RootCrack, Spall, ToothBreakage
 
 KIND_OF = {Motor: "Motor", Load: "Load", Shaft: "Shaft", Bearing: "Bearing", GearStage: "GearMesh"}
 from ..choices import COUPLINGS  # noqa: E402
@@ -56,10 +54,9 @@ class FmuError(GearcoreError):
     """An FMU call failed; the message names the FMU instance and what it logged."""
 
 
-def _law_parameters(law) -> dict:
-    return {"law": law.kind, "torque": law.torque, "speed": law.speed, "kp": law.kp, "ki": law.ki,
-            "torque_limit": law.torque_limit if math.isfinite(law.torque_limit) else 1e12,
-            "breakdown_slip": law.breakdown_slip, "viscous": law.viscous, "quadratic": law.quadratic}
+def fmu_values(obj, fields=None) -> dict:
+    """FMU parameter values (SI) of a component or law, through its declaration (FIELDS)."""
+    return {f.fmu: f.to_fmu(getattr(obj, f.name)) for f in (fields or obj.FIELDS) if f.fmu}
 
 
 #: Fault slots of the GearMesh FMU (fmus/GearMesh/GearcoreGearMesh.py FAULT_SLOTS).
@@ -73,13 +70,7 @@ def stage_parameters(stage: GearStage) -> dict:
     model = stage.stiffness
     pair = model.pair
     p = {"youngs_modulus": model.material.youngs_modulus, "poisson_ratio": model.material.poisson_ratio,
-         "slices": int(model.layout.count), "points_per_mesh": int(stage.points_per_mesh),
-         "dof": stage.dof, "pinion.mass": stage.pinion_mass, "gear.mass": stage.gear_mass,
-         "pinion.inertia": stage.pinion_inertia, "gear.inertia": stage.gear_inertia,
-         "mesh_damping": stage.mesh_damping, "mesh_damping_ratio": stage.mesh_damping_ratio,
-         "mesh_damping_factor": stage.mesh_damping_factor, "backlash": stage.backlash,
-         "te_amplitude": stage.te_amplitude, "te_harmonic": int(stage.te_harmonic),
-         "te_phase": stage.te_phase, "friction": stage.friction}
+         "slices": int(model.layout.count), **fmu_values(stage)}
     if isinstance(pair, BevelPair):
         p.update({"kind": "bevel", "module": pair.outer_module, "pressure_angle": pair.pressure_angle,
                   "face_width": pair.face_width, "shaft_angle": pair.shaft_angle,
@@ -105,22 +96,8 @@ def stage_parameters(stage: GearStage) -> dict:
     for i in range(FAULT_SLOTS):
         p[f"fault[{i}].kind"] = "none"
     for i, f in enumerate(model.faults):
-        k = f"fault[{i}]"
-        p.update({f"{k}.gear": f.gear, f"{k}.tooth": int(f.tooth)})
-        if isinstance(f, Spall):
-            p.update({f"{k}.kind": "spall", f"{k}.profile_extent": f.profile_extent,
-                      f"{k}.face_extent": f.face_extent, f"{k}.profile_center": f.profile_center,
-                      f"{k}.face_center": -1.0 if f.face_center is None else f.face_center})
-            continue
-        a, b = f.face_start, f.face_end
-        p.update({f"{k}.face_start": a, f"{k}.face_end": 0.0 if b is None else b})
-        if isinstance(f, RootCrack):
-            p.update({f"{k}.kind": "crack", f"{k}.depth": f.depth, f"{k}.angle": f.angle,
-                      f"{k}.depth_profile": f.depth_profile})
-        elif isinstance(f, ToothBreakage):
-            p[f"{k}.kind"] = "breakage"
-        elif isinstance(f, Chipping):
-            p.update({f"{k}.kind": "chipping", f"{k}.height": f.height})
+        p[f"fault[{i}].kind"] = f.kind
+        p.update({f"fault[{i}].{fld.name}": fld.to_fmu(getattr(f, fld.name)) for fld in f.FIELDS})
     table = model.table
     p["table.file"] = ""
     if table is not None:
@@ -140,15 +117,15 @@ def component_parameters(reference: ReferenceModel, name: str, comp) -> dict:
     """
     ref = reference
     if isinstance(comp, (Motor, Load)):
-        p = _law_parameters(comp.law)
+        p = fmu_values(comp.law)
         d = ref.index[f"{name}.phi"]
         s = ref.source_names.index(name)
         p["torque"] = float(ref.s_par[s, 2] if comp.law.kind == "speed_control" else comp.law.torque)
-        p.update({"inertia": comp.inertia, "flange.phi_start": float(ref.static_q[d]),
+        p.update({**fmu_values(comp), "flange.phi_start": float(ref.static_q[d]),
                   "flange.w_start": float(ref.operating_speed[d])})
         return p
     if isinstance(comp, (Shaft, Bearing)):
-        return {"stiffness": comp.stiffness, "damping": comp.damping}
+        return fmu_values(comp)
     p = stage_parameters(comp)
     for gear in ("pinion", "gear"):
         d = ref.index[f"{name}.{gear}.phi"]

@@ -10,24 +10,33 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
-import numpy as np
+try:
+    import numpy as np
+except ImportError:  # pragma: no cover - the declarations below still import (FMU variable
+    np = None        # tables); the GearMesh FMU then reports the missing numpy by name
 
-from ..errors import mm, require, require_finite_positive
+from ..errors import mm, require
+from ..fields import Field, check_fields
 
 GEAR_NAMES = ("pinion", "gear")
 DEPTH_PROFILES = ("uniform", "linear", "parabolic")
 
+# Fields several kinds share, declared once (gearcore.fields; docs/parameters.md).
+GEAR = Field("gear", "1", "gear carrying the fault", type="String", default="pinion", choices=GEAR_NAMES)
+TOOTH = Field("tooth", "1", "faulty tooth index (tooth 0 enters the mesh first)", type="Integer",
+              default=0, min=0)
+FACE_START = Field("face_start", "m", "start of the faulty part of the face width", default=0.0,
+                   file_unit="mm", min=0.0)
+FACE_END = Field("face_end", "m", "end of the faulty part of the face width (none: the far end)",
+                 default=None, file_unit="mm", min=0.0, none_as=0.0)
 
-def _check_common(fault) -> None:
-    require(fault.gear in GEAR_NAMES, "gear", fault.gear, "must be 'pinion' or 'gear'")
-    require(isinstance(fault.tooth, (int, np.integer)) and not isinstance(fault.tooth, bool)
-            and fault.tooth >= 0, "tooth", fault.tooth, "must be an integer >= 0")
-    require(isinstance(fault.face_start, (int, float)) and fault.face_start >= 0.0,
-            "face_start", fault.face_start, "must be a number >= 0 m")
+
+def _check_face(fault) -> None:
     if fault.face_end is not None:
-        require(isinstance(fault.face_end, (int, float)) and fault.face_end > fault.face_start,
-                "face_end", fault.face_end, f"must be > face_start = {fault.face_start!r} m")
+        require(fault.face_end > fault.face_start, "face_end", fault.face_end,
+                f"must be > face_start ({mm(fault.face_start)})")
 
 
 class _FaceExtent:
@@ -91,15 +100,21 @@ class RootCrack(_FaceExtent):
     face_end: float | None = None
     depth_profile: str = "uniform"
 
-    kind = "crack"
+    kind: ClassVar[str] = "crack"
+    FIELDS: ClassVar[tuple] = (
+        GEAR, TOOTH,
+        Field("depth", "m", "crack length q at its deepest", file_unit="mm", min=0.0, min_open=True,
+              example=1e-3),
+        Field("angle", "rad", "crack angle to the tooth centre line (90 deg: perpendicular to it)",
+              default=math.pi / 2, file_unit="deg", min=math.radians(5.0), max=math.pi / 2),
+        FACE_START, FACE_END,
+        Field("depth_profile", "1", "crack depth along the covered face", type="String",
+              default="uniform", choices=DEPTH_PROFILES),
+    )
 
     def __post_init__(self):
-        _check_common(self)
-        require_finite_positive("depth", self.depth, "m")
-        require(isinstance(self.angle, (int, float)) and math.radians(5.0) <= self.angle <= math.pi / 2,
-                "angle", self.angle, "must lie in [5, 90] deg to the tooth centre line (given in rad)")
-        require(self.depth_profile in DEPTH_PROFILES, "depth_profile", self.depth_profile,
-                f"must be one of {', '.join(DEPTH_PROFILES)}")
+        check_fields(self, self.FIELDS)
+        _check_face(self)
 
     def depth_at(self, z: np.ndarray, face_width: float) -> np.ndarray:
         """Crack depth at face positions z (m); zero outside the covered part."""
@@ -164,16 +179,21 @@ class Spall(_FaceExtent):
     profile_center: float = 0.0
     face_center: float | None = None
 
-    kind = "spall"
+    kind: ClassVar[str] = "spall"
+    FIELDS: ClassVar[tuple] = (
+        GEAR, TOOTH,
+        Field("profile_extent", "m", "spall extent along the involute profile (seed 000's B)",
+              file_unit="mm", min=0.0, min_open=True, example=2e-3),
+        Field("face_extent", "m", "spall extent along the face width (seed 000's A)",
+              file_unit="mm", min=0.0, min_open=True, example=5e-3),
+        Field("profile_center", "m", "spall centre as involute arc length from the pitch point, "
+              "+ toward the tip", default=0.0, file_unit="mm"),
+        Field("face_center", "m", "spall centre along the face width (none: mid-face)",
+              default=None, file_unit="mm", min=0.0, none_as=-1.0),
+    )
 
     def __post_init__(self):
-        require(self.gear in GEAR_NAMES, "gear", self.gear, "must be 'pinion' or 'gear'")
-        require(isinstance(self.tooth, (int, np.integer)) and not isinstance(self.tooth, bool)
-                and self.tooth >= 0, "tooth", self.tooth, "must be an integer >= 0")
-        require_finite_positive("profile_extent", self.profile_extent, "m")
-        require_finite_positive("face_extent", self.face_extent, "m")
-        require(isinstance(self.profile_center, (int, float)), "profile_center",
-                self.profile_center, "must be a number (m)")
+        check_fields(self, self.FIELDS)
 
     @property
     def face_start(self):  # for _FaceExtent; resolved against the face width below
@@ -241,10 +261,12 @@ class ToothBreakage(_FaceExtent):
     face_start: float = 0.0
     face_end: float | None = None
 
-    kind = "breakage"
+    kind: ClassVar[str] = "breakage"
+    FIELDS: ClassVar[tuple] = (GEAR, TOOTH, FACE_START, FACE_END)
 
     def __post_init__(self):
-        _check_common(self)
+        check_fields(self, self.FIELDS)
+        _check_face(self)
 
 
 @dataclass(frozen=True)
@@ -271,11 +293,17 @@ class Chipping(_FaceExtent):
     face_start: float = 0.0
     face_end: float | None = None
 
-    kind = "chipping"
+    kind: ClassVar[str] = "chipping"
+    FIELDS: ClassVar[tuple] = (
+        GEAR, TOOTH,
+        Field("height", "m", "radial depth of the chip below the tip circle", file_unit="mm",
+              min=0.0, min_open=True, example=1e-3, fraction_key="height_fraction"),
+        FACE_START, FACE_END,
+    )
 
     def __post_init__(self):
-        _check_common(self)
-        require_finite_positive("height", self.height, "m")
+        check_fields(self, self.FIELDS)
+        _check_face(self)
 
     def check_on(self, whole_depth: float, face_width: float, teeth: int) -> None:
         self.check_fits(face_width, teeth)
@@ -284,4 +312,17 @@ class Chipping(_FaceExtent):
                 "(a tooth chipped to the root is a breakage)")
 
 
+#: Every tooth-fault kind by its name: the file's ``kind``, the FMU's ``fault[i].kind``.
 FAULT_TYPES = {cls.kind: cls for cls in (RootCrack, Spall, ToothBreakage, Chipping)}
+
+
+def fault_fields() -> dict:
+    """Every fault field once (shared fields are one declaration), with the kinds using it."""
+    out = {}
+    for kind, cls in FAULT_TYPES.items():
+        for f in cls.FIELDS:
+            known, kinds = out.setdefault(f.name, (f, []))
+            if known is not f:
+                raise TypeError(f"fault field {f.name!r} declared twice differently ({kind})")
+            kinds.append(kind)
+    return out

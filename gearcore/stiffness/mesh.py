@@ -36,7 +36,7 @@ from ..geometry.cylindrical import CylindricalPair
 from ..material import Material
 from .energy import (ContactState, ToothSection, fillet_foundation_compliance,
                      hertz_compliance, structural_compliance)
-from .faults import Chipping, RootCrack, Spall, ToothBreakage
+from .faults import FAULT_TYPES, Chipping, RootCrack, Spall
 from .tabulated import TabulatedStiffness, gwma
 
 _TABLE_POINTS = 401
@@ -291,8 +291,8 @@ class MeshStiffnessModel:
         b = self.face_width
         for k, f in enumerate(self.faults):
             try:
-                require(isinstance(f, (RootCrack, Spall, ToothBreakage, Chipping)), "kind",
-                        type(f).__name__, "must be a crack, spall, breakage or chipping fault")
+                require(type(f) in FAULT_TYPES.values(), "kind", type(f).__name__,
+                        f"must be a tooth fault: {', '.join(c.__name__ for c in FAULT_TYPES.values())}")
                 i = self._gear_index(f)
                 g = self._gear(i)
                 z = self.teeth[i]

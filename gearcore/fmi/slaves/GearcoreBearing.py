@@ -1,9 +1,10 @@
 """Bearing FMU: linear spring-damper supports of a gear centre in x, y, z (a compliance)."""
 
-from fmu_base import INPUT, OUTPUT, PARAMETER, GearcoreSlave, Var, require_packages, shared
+from fmu_base import INPUT, OUTPUT, GearcoreSlave, Var, field_kwargs, field_var, fmi_names, require_packages, shared
+
+from gearcore.dynamics.components import Bearing  # pure declarations
 
 try:  # a package missing from the host's Python is reported at initialisation, by name
-    from gearcore.dynamics.components import Bearing
     from gearcore.dynamics.laws import spring_damper
     _MISSING = None
 except ImportError as _exc:
@@ -17,8 +18,8 @@ class GearcoreBearing(GearcoreSlave):
 
     description = "Linear bearing support of a gear centre in x, y, z (gearcore Bearing); takes motion, gives force and its partials"
     VARIABLES = shared("Bearing", (
-        Var("stiffness", PARAMETER, "Real", 6.56e8, "N/m", "support stiffness k in every direction (seed 004 Table 3: 6.56e8 N/m)", 0.0),
-        Var("damping", PARAMETER, "Real", 1.8e3, "N.s/m", "support damping c in every direction (seed 004 Table 3: 1.8e3 N.s/m)", 0.0),
+        # start values: seed 004 Table 3 (6.56e8 N/m, 1.8e3 N.s/m)
+        *[field_var(f, start) for f, start in zip(Bearing.FIELDS, (6.56e8, 1.8e3))],
         *[Var(f"body.{a}", INPUT, "Real", 1.0e-6 * (i + 1), "m", f"displacement of the gear centre along {a}")
           for i, a in enumerate(_AXES)],
         *[Var(f"body.v{a}", INPUT, "Real", 0.0, "m/s", f"velocity of the gear centre along {a}") for a in _AXES],
@@ -30,7 +31,10 @@ class GearcoreBearing(GearcoreSlave):
 
     def build(self):
         require_packages(_MISSING)
-        self.bearing = Bearing(self["stiffness"], self["damping"])
+        try:
+            self.bearing = Bearing(**field_kwargs(self.values, Bearing.FIELDS))
+        except ValueError as exc:
+            raise ValueError(fmi_names(str(exc), Bearing.FIELDS)) from None
 
     def update_outputs(self):
         v = self.values

@@ -9,22 +9,23 @@ stiffness and damping for linear-implicit coupling.
 
 import math
 
-from fmu_base import (INPUT, OUTPUT, PARAMETER, GearcoreSlave, Var, coupling_warnings,
+from fmu_base import (INPUT, OUTPUT, PARAMETER, GearcoreSlave, Var, coupling_warnings, field_kwargs, field_var,
                       measured_port_vars, read_ports, require_packages, rotational_port_vars,
                       sensor_variable, shared)
 
 try:  # a package missing from the host's Python is reported at initialisation, by name
     import numpy as np
 
-    from gearcore.dynamics.components import GearStage
     from gearcore.dynamics.coupled import StageModel
     from gearcore.geometry import BevelPair, CylindricalPair
     from gearcore.material import Material
-    from gearcore.stiffness import (Chipping, MeshStiffnessModel, RootCrack, Spall, TabulatedStiffness,
-                                    ToothBreakage)
+    from gearcore.stiffness import MeshStiffnessModel, TabulatedStiffness
     _MISSING = None
 except ImportError as _exc:
     _MISSING = _exc
+
+from gearcore.dynamics.components import GearStage  # pure declarations
+from gearcore.stiffness.faults import FAULT_TYPES, fault_fields
 
 _AXES = ("x", "y", "z")
 _DEG = math.pi / 180
@@ -32,26 +33,19 @@ _DEG = math.pi / 180
 
 #: Fault slots of the GearMesh FMU: fault[0] ... fault[FAULT_SLOTS - 1], each of any kind.
 FAULT_SLOTS = 8
-FAULT_KINDS = ("none", "crack", "spall", "breakage", "chipping")
+FAULT_KINDS = ("none", *FAULT_TYPES)
 
 
 def _fault_vars(i):
+    """The variables of fault slot i, derived from the fault kinds' declarations
+    (gearcore.stiffness.faults FIELDS; docs/architecture.md, "One declaration per parameter")."""
     f = f"fault[{i}]"
-    return (
-        Var(f"{f}.kind", PARAMETER, "String", "none", "1", f"fault {i}: {' | '.join(FAULT_KINDS)}"),
-        Var(f"{f}.gear", PARAMETER, "String", "pinion", "1", "gear carrying the fault: pinion | gear"),
-        Var(f"{f}.tooth", PARAMETER, "Integer", 0, "1", "faulty tooth index (0 enters the mesh first)", 0),
-        Var(f"{f}.depth", PARAMETER, "Real", 1e-3, "m", "crack depth q (crack)", 0.0),
-        Var(f"{f}.angle", PARAMETER, "Real", 90 * _DEG, "rad", "crack angle to the tooth centre line (crack)", 5 * _DEG, 90 * _DEG),
-        Var(f"{f}.depth_profile", PARAMETER, "String", "uniform", "1", "crack depth across the face: uniform | linear | parabolic"),
-        Var(f"{f}.face_start", PARAMETER, "Real", 0.0, "m", "start of the faulty part of the face width (crack, breakage, chipping)", 0.0),
-        Var(f"{f}.face_end", PARAMETER, "Real", 0.0, "m", "end of the faulty part of the face width (0: the far end)", 0.0),
-        Var(f"{f}.profile_extent", PARAMETER, "Real", 2e-3, "m", "spall extent along the involute profile (spall)", 0.0),
-        Var(f"{f}.face_extent", PARAMETER, "Real", 5e-3, "m", "spall extent along the face width (spall)", 0.0),
-        Var(f"{f}.profile_center", PARAMETER, "Real", 0.0, "m", "spall centre as involute arc length from the pitch point, + toward the tip (spall)"),
-        Var(f"{f}.face_center", PARAMETER, "Real", -1.0, "m", "spall centre along the face width (spall; -1: the middle of the face)", -1.0),
-        Var(f"{f}.height", PARAMETER, "Real", 1e-3, "m", "chip depth below the tip circle (chipping)", 0.0),
-    )
+    kind = Var(f"{f}.kind", PARAMETER, "String", "none", "1", f"fault {i}: {' | '.join(FAULT_KINDS)}")
+    return (kind, *[Var(f"{f}.{fld.name}", PARAMETER, fld.type, fld.fmu_start, fld.unit,
+                        fld.description + (f" (FMI {fld.none_as:g}: none)" if fld.none_as is not None else "")
+                        + (f"; {' | '.join(fld.choices)}" if fld.choices else "")
+                        + f" [{', '.join(kinds)}]", fld.fmu_min, fld.max)
+                    for fld, kinds in fault_fields().values()])
 
 
 def _gear_vars(g, mass, inertia, bore, w, tau):
@@ -62,8 +56,8 @@ def _gear_vars(g, mass, inertia, bore, w, tau):
         Var(f"{g}.dedendum_coefficient", PARAMETER, "Real", 1.25, "1", f"dedendum coefficient h_f* of the {g} (rack addendum)", 0.0, 2.5),
         Var(f"{g}.rack_tip_radius_coefficient", PARAMETER, "Real", 0.38, "1", f"basic-rack tip radius / module of the {g} (root fillet)", 0.0, 0.6),
         Var(f"{g}.bore_radius", PARAMETER, "Real", bore, "m", f"hub bore radius of the {g} (fillet-foundation term, Sainsot 2004)", 0.0),
-        Var(f"{g}.mass", PARAMETER, "Real", mass, "kg", f"mass of the {g} (translational DOFs)", 0.0),
-        Var(f"{g}.inertia", PARAMETER, "Real", inertia, "kg.m2", f"polar moment of inertia of the {g}", 0.0),
+        *[field_var(f, {"mass": mass, "inertia": inertia}[f.fmu.split(".")[1]]) for f in GearStage.FIELDS
+          if f.fmu.startswith(g + ".")],
         Var(f"{g}.phi_start", PARAMETER, "Real", 0.0, "rad", f"initial rotation of the {g} (0 = pair 0 at start of contact)"),
         Var(f"{g}.w_start", PARAMETER, "Real", w, "rad/s", f"initial speed of the {g}"),
         *[Var(f"{g}_center.{a}_start", PARAMETER, "Real", 0.0, "m", f"initial {a} displacement of the {g} centre") for a in _AXES],
@@ -101,16 +95,8 @@ class GearcoreGearMesh(GearcoreSlave):
         Var("youngs_modulus", PARAMETER, "Real", 206.8e9, "Pa", "Young's modulus of both gears", 0.0),
         Var("poisson_ratio", PARAMETER, "Real", 0.3, "1", "Poisson's ratio of both gears", 0.0, 0.5),
         Var("slices", PARAMETER, "Integer", 0, "1", "face-width slices (0: 100 for helical and bevel, 1 for spur unless a fault covers part of the face)", 0, 2000),
-        Var("points_per_mesh", PARAMETER, "Integer", 64, "1", "stiffness table samples per mesh period", 8, 4096),
-        Var("dof", PARAMETER, "String", "torsional", "1", "DOF variant: torsional | lateral | helical6 | bevel8 (the translating ones need bearing inputs)"),
-        Var("mesh_damping", PARAMETER, "Real", 0.0, "N.s/m", "constant mesh damping c_m", 0.0),
-        Var("mesh_damping_ratio", PARAMETER, "Real", 0.05, "1", "mesh damping ratio zeta (c_m = 2 zeta sqrt(k_mean m_e)); used when > 0", 0.0),
-        Var("mesh_damping_factor", PARAMETER, "Real", 0.0, "s", "stiffness-proportional mesh damping c_m = beta k(t); used when > 0", 0.0),
-        Var("backlash", PARAMETER, "Real", 0.0, "m", "total backlash 2b along the line of action", 0.0),
-        Var("te_amplitude", PARAMETER, "Real", 0.0, "m", "static transmission error amplitude", 0.0),
-        Var("te_harmonic", PARAMETER, "Integer", 1, "1", "mesh harmonic of the static transmission error", 1),
-        Var("te_phase", PARAMETER, "Real", 0.0, "rad", "phase of the static transmission error"),
-        Var("friction", PARAMETER, "Real", 0.0, "1", "tooth friction coefficient mu (seed 003 friction torques)", 0.0, 0.5),
+        # mesh and dynamics parameters from GearStage.FIELDS (mesh damping ratio 0.05 to start)
+        *[field_var(f, {"mesh_damping_ratio": 0.05}.get(f.name)) for f in GearStage.FIELDS if "." not in f.fmu],
         *[v for i in range(FAULT_SLOTS) for v in _fault_vars(i)],
         Var("table.file", PARAMETER, "String", "", "1", "tabulated (FEM) mesh stiffness replacing the computed curve: a CSV of pinion angle and stiffness, a file name in the FMU's resources/ or an absolute path ('' none)"),
         Var("table.span", PARAMETER, "String", "auto", "1", "what the table covers: auto | mesh | revolution"),
@@ -163,20 +149,8 @@ class GearcoreGearMesh(GearcoreSlave):
         return self._table(faults, slots)
 
     def _fault(self, f, kind):
-        v = self.values
-        g, tooth = v[f"{f}.gear"], v[f"{f}.tooth"]
-        face = dict(face_start=v[f"{f}.face_start"],
-                    face_end=v[f"{f}.face_end"] if v[f"{f}.face_end"] > 0 else None)
-        if kind == "crack":
-            return RootCrack(g, tooth, v[f"{f}.depth"], v[f"{f}.angle"],
-                             depth_profile=v[f"{f}.depth_profile"], **face)
-        if kind == "spall":
-            fc = v[f"{f}.face_center"]
-            return Spall(g, tooth, v[f"{f}.profile_extent"], v[f"{f}.face_extent"],
-                         v[f"{f}.profile_center"], None if fc < 0 else fc)
-        if kind == "breakage":
-            return ToothBreakage(g, tooth, **face)
-        return Chipping(g, tooth, v[f"{f}.height"], **face)
+        cls = FAULT_TYPES[kind]
+        return cls(**{fld.name: fld.from_fmu(self.values[f"{f}.{fld.name}"]) for fld in cls.FIELDS})
 
     def _table(self, faults, slots):
         v = self.values
@@ -205,13 +179,7 @@ class GearcoreGearMesh(GearcoreSlave):
             faults = self._faults()
             model = MeshStiffnessModel(pair, Material(v["youngs_modulus"], v["poisson_ratio"]), faults,
                                        v["slices"] if v["slices"] > 0 else None)
-            stage = GearStage(model, v["pinion.mass"], v["gear.mass"], v["pinion.inertia"], v["gear.inertia"],
-                              dof=v["dof"], mesh_damping=v["mesh_damping"],
-                              mesh_damping_ratio=v["mesh_damping_ratio"],
-                              mesh_damping_factor=v["mesh_damping_factor"], backlash=v["backlash"],
-                              te_amplitude=v["te_amplitude"], te_harmonic=v["te_harmonic"],
-                              te_phase=v["te_phase"], friction=v["friction"],
-                              points_per_mesh=v["points_per_mesh"])
+            stage = GearStage(model, **field_kwargs(v, GearStage.FIELDS))
         except ValueError as exc:
             raise ValueError(self._fmi_name(str(exc), getattr(self, "_slots", []))) from None
         self.stage = stage
@@ -252,9 +220,7 @@ class GearcoreGearMesh(GearcoreSlave):
     def _fmi_name(text, slots=()):
         # library names -> FMU variable names (the value is SI in both)
         mapping = {"normal_module": "module", "outer_module": "module",
-                   "normal_pressure_angle": "pressure_angle", "pinion_mass": "pinion.mass",
-                   "gear_mass": "gear.mass", "pinion_inertia": "pinion.inertia",
-                   "gear_inertia": "gear.inertia"}
+                   "normal_pressure_angle": "pressure_angle", **{f.name: f.fmu for f in GearStage.FIELDS}}
         name, sep, rest = text.partition(" = ")
         if name.startswith("fault["):  # the library counts used faults; the FMU its slots
             k = int(name[6:name.index("]")])

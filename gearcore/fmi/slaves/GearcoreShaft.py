@@ -1,9 +1,10 @@
 """Shaft FMU: torsional spring-damper between two flanges (a compliance)."""
 
-from fmu_base import INPUT, OUTPUT, PARAMETER, GearcoreSlave, Var, require_packages, shared
+from fmu_base import INPUT, OUTPUT, GearcoreSlave, Var, field_kwargs, field_var, fmi_names, require_packages, shared
+
+from gearcore.dynamics.components import Shaft  # pure declarations
 
 try:  # a package missing from the host's Python is reported at initialisation, by name
-    from gearcore.dynamics.components import Shaft
     from gearcore.dynamics.laws import spring_damper
     _MISSING = None
 except ImportError as _exc:
@@ -15,8 +16,7 @@ class GearcoreShaft(GearcoreSlave):
 
     description = "Torsional spring-damper between two flanges (gearcore Shaft); gives its stiffness and damping to the bodies it joins (which compute its torque), and its torque from the flange motion"
     VARIABLES = shared("Shaft", (
-        Var("stiffness", PARAMETER, "Real", 1.0e4, "N.m/rad", "torsional stiffness k", 0.0),
-        Var("damping", PARAMETER, "Real", 0.0, "N.m.s/rad", "torsional damping c", 0.0),
+        *[field_var(f, start) for f, start in zip(Shaft.FIELDS, (1.0e4, 0.0))],
         Var("flange_a.phi", INPUT, "Real", 1.0e-3, "rad", "rotation of the body at flange a"),
         Var("flange_a.w", INPUT, "Real", 0.0, "rad/s", "speed of the body at flange a"),
         Var("flange_b.phi", INPUT, "Real", 0.0, "rad", "rotation of the body at flange b"),
@@ -34,9 +34,9 @@ class GearcoreShaft(GearcoreSlave):
     def build(self):
         require_packages(_MISSING)
         try:
-            self.shaft = Shaft(self["stiffness"], self["damping"])
+            self.shaft = Shaft(**field_kwargs(self.values, Shaft.FIELDS))
         except ValueError as exc:
-            raise ValueError(str(exc)) from None
+            raise ValueError(fmi_names(str(exc), Shaft.FIELDS)) from None
 
     def update_outputs(self):
         v = self.values

@@ -94,6 +94,7 @@ def _stable_gearcore() -> None:
 
 _stable_gearcore()
 
+from gearcore.dynamics.components import ROTOR_INERTIA, TorqueLaw  # pure declarations
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
@@ -152,6 +153,27 @@ FAILED = Var("failed", OUTPUT, "Boolean", False, "1",
              "failed step); the reason is logged; reset or free the instance")
 
 _SHARED: dict = {}
+
+
+def field_var(fld, start=None, prefix: str = "", description: str | None = None) -> Var:
+    """The FMU parameter of a declared field (gearcore.fields.Field): name, type, SI unit,
+    range and description all from the declaration; ``start`` overrides its start value."""
+    return Var(prefix + fld.fmu, PARAMETER, fld.type, fld.fmu_start if start is None else start,
+               fld.unit, description or fld.description, fld.fmu_min, fld.max)
+
+
+def field_kwargs(values, fields, prefix: str = "") -> dict:
+    """Library keyword arguments from the FMU values of declared fields."""
+    return {f.name: f.from_fmu(values[prefix + f.fmu]) for f in fields if f.fmu}
+
+
+def fmi_names(text: str, fields) -> str:
+    """A library message ``field = value: ...`` with the field named as its FMU variable."""
+    name, sep, rest = text.partition(" = ")
+    for f in fields:
+        if f.name == name and f.fmu:
+            return f.fmu + sep + rest
+    return text
 
 
 def shared(key: str, variables) -> tuple:
@@ -566,18 +588,13 @@ _ROTOR_PORT = ("flange.tau", "flange.c", "flange.d", "flange.phi_far", "flange.w
 
 
 def rotor_variables(inertia, law, torque, speed, role):
-    """Variables of a rotor FMU (role: 'driving' for the Motor, 'resisting' for the Load)."""
+    """Variables of a rotor FMU (role: 'driving' for the Motor, 'resisting' for the Load);
+    the parameters from the Motor / Load and TorqueLaw declarations, with these start values."""
+    starts = {"law": law, "torque": torque, "speed": speed, "kp": 1.0, "ki": 10.0, "torque_limit": 1.0e6}
     return (
-        Var("inertia", PARAMETER, "Real", inertia, "kg.m2", "rotor inertia J", 0.0),
-        Var("law", PARAMETER, "String", law, "1", f"{role} torque law: {LAWS}"),
-        Var("torque", PARAMETER, "Real", torque, "N.m", f"constant (or feed-forward) {role} torque"),
-        Var("speed", PARAMETER, "Real", speed, "rad/s", "reference speed (speed_control) or synchronous speed (induction)"),
-        Var("kp", PARAMETER, "Real", 1.0, "N.m.s/rad", "proportional gain of the speed controller", 0.0),
-        Var("ki", PARAMETER, "Real", 10.0, "N.m/rad", "integral gain of the speed controller", 0.0),
-        Var("torque_limit", PARAMETER, "Real", 1.0e6, "N.m", "controller torque limit, or breakdown torque (induction)", 0.0),
-        Var("breakdown_slip", PARAMETER, "Real", 0.2, "1", "slip at the breakdown torque (induction)", 0.0, 1.0),
-        Var("viscous", PARAMETER, "Real", 0.0, "N.m.s/rad", "linear speed coefficient (polynomial)"),
-        Var("quadratic", PARAMETER, "Real", 0.0, "N.m.s2/rad2", "quadratic speed coefficient (polynomial)"),
+        field_var(ROTOR_INERTIA, inertia),
+        *[field_var(f, starts.get(f.fmu), description=f"{role} {f.description}: {LAWS}" if f.fmu == "law" else None)
+          for f in TorqueLaw.FIELDS if f.fmu],
         Var("flange.phi_start", PARAMETER, "Real", 0.0, "rad", "initial rotation"),
         Var("flange.w_start", PARAMETER, "Real", speed, "rad/s", "initial speed"),
         sensor_variable(),
@@ -591,7 +608,6 @@ def rotor_build(self):
     try:
         import numpy as np
 
-        from gearcore.dynamics.components import TorqueLaw
         from gearcore.dynamics.coupled import RotorModel
     except ImportError as exc:
         require_packages(exc)
@@ -599,15 +615,11 @@ def rotor_build(self):
     v = self.values
     self.require(v["law"] != "curve", "law", v["law"],
                  f"the FMU offers {LAWS} (a torque-speed curve has no table input here)")
-    kwargs = dict(kind=v["law"], torque=v["torque"], speed=v["speed"], kp=v["kp"], ki=v["ki"],
-                  torque_limit=v["torque_limit"], breakdown_slip=v["breakdown_slip"],
-                  viscous=v["viscous"], quadratic=v["quadratic"])
     try:
-        law = TorqueLaw(**kwargs)
+        law = TorqueLaw(**field_kwargs(v, TorqueLaw.FIELDS))
+        ROTOR_INERTIA.check(v["inertia"])
     except ValueError as exc:
-        raise ValueError(str(exc)) from None
-    self.require(isinstance(v["inertia"], float) and v["inertia"] > 0 and math.isfinite(v["inertia"]),
-                 "inertia", v["inertia"], "must be a finite number > 0 kg.m2")
+        raise ValueError(fmi_names(str(exc), TorqueLaw.FIELDS)) from None
     self.body = RotorModel(v["inertia"], law, self.SIGN)
     self.body.set_state([v["flange.phi_start"]], [v["flange.w_start"]])
     self._f, self._k, self._c = np.zeros(1), np.zeros(1), np.zeros(1)

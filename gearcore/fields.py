@@ -1,0 +1,268 @@
+"""Parameter declarations: each field of a component or fault is declared once, here in kind.
+
+A :class:`Field` holds everything every layer needs about one parameter: the library's field
+name and SI unit, the file key with its engineering unit, the FMU variable, its type, range,
+default and description (docs/architecture.md, "One declaration per parameter").  The TOML
+readers, the ``--set`` overrides, the FMU variable tables and modelDescription, the SSP
+parameter sets, the error messages and the parameter tables in ``docs/parameters.md`` are
+all derived from these declarations.
+
+The module is pure Python (no numpy), so an FMU can build its variable table in a host
+whose Python lacks numpy and still report that by name at initialisation.
+
+Examples
+--------
+>>> depth = Field("depth", "m", "crack depth q", file_unit="mm", min=0.0, min_open=True)
+>>> depth.key, depth.from_file(1.5, "fault[0].depth_mm")
+('depth_mm', 0.0015)
+>>> depth.from_file(-1, "fault[0].depth_mm")
+Traceback (most recent call last):
+...
+gearcore.errors.ParameterError: fault[0].depth_mm = -1: must be a number > 0 mm
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .errors import ParameterError
+
+#: Engineering units allowed in file keys: the SI value of one unit and the SI unit.
+FILE_UNITS = {
+    "": (1.0, None), "mm": (1e-3, "m"), "um": (1e-6, "m"), "deg": (math.pi / 180.0, "rad"),
+    "GPa": (1e9, "Pa"), "rpm": (2.0 * math.pi / 60.0, "rad/s"),
+}
+
+
+class _Required:
+    def __repr__(self) -> str:
+        return "REQUIRED"
+
+
+#: Default of a field that has none: the file must give it.
+REQUIRED = _Required()
+
+
+def _type_name(v) -> str:
+    return "a boolean" if isinstance(v, bool) else type(v).__name__
+
+
+@dataclass(frozen=True)
+class Field:
+    """One parameter, declared once for every layer.
+
+    Parameters
+    ----------
+    name : str
+        Field of the library class (its value in SI).
+    unit : str
+        SI unit ("1": dimensionless), as written in the FMU's modelDescription.
+    description : str
+        One line for messages, FMU variables and documentation tables.
+    type : {"Real", "Integer", "String", "RealList"}
+        ("RealList": a table column given in files only, never an FMU variable)
+    default : object
+        Library default; :data:`REQUIRED` when the field must be given; None for an
+        optional field that is absent.
+    file_unit : str
+        Engineering unit of the file key (a key of :data:`FILE_UNITS`).
+    key : str, optional
+        File key; default ``name`` with ``_<file_unit>`` appended.
+    fmu : str, optional
+        FMU variable name (default ``name``; "" for a field no FMU carries).
+    min, max : float, optional
+        Allowed range in SI (inclusive unless ``min_open`` / ``max_open``).
+    min_open, max_open : bool
+        The bound itself is excluded (a field that must be > min).
+    allow_inf : bool
+        +inf is allowed (no limit); the FMU carries it as ``inf_as``.
+    choices : tuple of str
+        Allowed strings (String fields).
+    none_as : float, optional
+        FMU value that stands for None (an optional Real; FMI has no empty value).
+    example : object, optional
+        FMU start value of a required field (FMI needs one).
+    fraction_key : str, optional
+        Alternative file key giving the value as a fraction of a geometric reference.
+    """
+
+    name: str
+    unit: str
+    description: str
+    type: str = "Real"
+    default: object = REQUIRED
+    file_unit: str = ""
+    key: str | None = None
+    fmu: str | None = None
+    min: float | None = None
+    max: float | None = None
+    min_open: bool = False
+    max_open: bool = False
+    allow_inf: bool = False
+    inf_as: float | None = None
+    choices: tuple = ()
+    none_as: float | None = None
+    example: object = None
+    fraction_key: str | None = None
+
+    def __post_init__(self):
+        if self.key is None:
+            object.__setattr__(self, "key", f"{self.name}_{self.file_unit}" if self.file_unit else self.name)
+        if self.fmu is None:
+            object.__setattr__(self, "fmu", "" if self.type == "RealList" else self.name)
+        if self.file_unit not in FILE_UNITS:
+            raise ValueError(f"{self.name}: unknown file unit {self.file_unit!r}")
+
+    # --- units ----------------------------------------------------------------------
+    @property
+    def scale(self) -> float:
+        """SI value of one file unit."""
+        return FILE_UNITS[self.file_unit][0]
+
+    @property
+    def required(self) -> bool:
+        return self.default is REQUIRED
+
+    def to_file(self, value):
+        """An SI value in the file's unit (for messages and written files)."""
+        if self.type == "Real" and isinstance(value, (int, float)) and not isinstance(value, bool):
+            return round(value / self.scale, 12)
+        if self.type == "RealList" and isinstance(value, (tuple, list)):
+            return [round(v / self.scale, 12) for v in value]
+        return value
+
+    # --- checks ---------------------------------------------------------------------
+    def allowed(self, in_file: bool = False) -> str:
+        """What is accepted, in SI or in the file's unit."""
+        if self.type == "String":
+            return f"must be one of {', '.join(repr(c) for c in self.choices)}"
+        if in_file and self.file_unit:
+            unit = self.file_unit
+        else:
+            unit = "" if self.unit == "1" else self.unit
+        scale = self.scale if in_file else 1.0
+        what = {"Integer": "an integer", "RealList": "a list of numbers"}.get(self.type, "a number")
+        fmt = lambda x: f"{x / scale:.6g}" + (f" {unit}" if unit else "")
+        lo, hi = self.min, self.max
+        inf = " (inf: no limit)" if self.allow_inf else ""
+        if lo is not None and hi is not None:
+            return (f"must be {what} in {'(' if self.min_open else '['}{fmt(lo)}, "
+                    f"{fmt(hi)}{')' if self.max_open else ']'}")
+        if lo is not None:
+            return f"must be {what} {'>' if self.min_open else '>='} {fmt(lo)}{inf}"
+        if hi is not None:
+            return f"must be {what} {'<' if self.max_open else '<='} {fmt(hi)}"
+        return f"must be {what}" + (f" ({unit})" if unit else "")
+
+    def _ok(self, v, scale: float) -> bool:
+        if self.type == "RealList":
+            return isinstance(v, (tuple, list)) and all(self._ok_number(x, scale) for x in v)
+        if self.type == "String":
+            return isinstance(v, str) and (not self.choices or v in self.choices)
+        if isinstance(v, bool):
+            return False
+        if self.type == "Integer":
+            if not (isinstance(v, int) or type(v).__name__.startswith("int")):
+                return False
+        elif not (isinstance(v, (int, float)) or type(v).__name__.startswith("float")):
+            return False
+        return self._ok_number(v, scale)
+
+    def _ok_number(self, v, scale: float) -> bool:
+        if isinstance(v, bool) or not (isinstance(v, (int, float)) or type(v).__name__[:3] in ("int", "flo")):
+            return False
+        x = float(v) * scale
+        if not math.isfinite(x) and not (self.allow_inf and x == math.inf):
+            return False
+        # a relative slack of 1e-12 so a value converted from the file's unit is not refused
+        tol = 1e-12 * max(abs(x), 1e-300)
+        if self.min is not None and (x < self.min - tol or (self.min_open and x <= self.min)):
+            return False
+        if self.max is not None and (x > self.max + tol or (self.max_open and x >= self.max)):
+            return False
+        return True
+
+    def check(self, value, name: str | None = None) -> None:
+        """Raise :class:`ParameterError` (named ``name`` or the field) unless the SI value is allowed."""
+        if value is None and self.default is None:
+            return
+        if not self._ok(value, 1.0):
+            raise ParameterError(name or self.name, value, self.allowed())
+
+    def from_file(self, raw, name: str):
+        """The SI value of a file entry ``raw`` under key ``name``, checked in the file's unit."""
+        if not self._ok(raw, self.scale):
+            raise ParameterError(name, raw, self.allowed(in_file=True))
+        if self.type == "Real":
+            return float(raw) * self.scale
+        if self.type == "RealList":
+            return tuple(float(x) * self.scale for x in raw)
+        return int(raw) if self.type == "Integer" else raw
+
+    # --- FMU ------------------------------------------------------------------------
+    @property
+    def fmu_start(self):
+        """Start value of the FMU variable."""
+        if self.default is None:
+            return self.none_as
+        if self.default is REQUIRED:
+            return self.example
+        return self.default
+
+    @property
+    def fmu_min(self):
+        if self.min is None:
+            return None
+        return self.min if self.none_as is None else min(self.min, self.none_as)
+
+    def to_fmu(self, value):
+        """The FMU value of a library value (None -> ``none_as``)."""
+        if value is None:
+            return self.none_as
+        if self.inf_as is not None and value == math.inf:
+            return self.inf_as
+        return {"Real": float, "Integer": int}.get(self.type, str)(value)
+
+    def from_fmu(self, value):
+        """The library value of an FMU value (``none_as`` -> None, ``inf_as`` or above -> inf)."""
+        if self.none_as is not None and value == self.none_as:
+            return None
+        if self.inf_as is not None and value >= self.inf_as:
+            return math.inf
+        return value
+
+
+def field_map(fields) -> dict:
+    """``{name: Field}`` of a declaration tuple."""
+    return {f.name: f for f in fields}
+
+
+def check_fields(obj, fields) -> None:
+    """Check every declared field of a parameter object (for ``__post_init__``)."""
+    for f in fields:
+        f.check(getattr(obj, f.name))
+
+
+def markdown_table(fields, *, fmu_prefix: str = "", kinds: dict | None = None) -> str:
+    """A documentation table of declared fields: file key, FMU variable, SI unit, default,
+    range, description (``kinds``: field name -> the kinds that use it)."""
+    rows = ["| file key | FMU variable | SI unit | default | allowed | description |",
+            "|---|---|---|---|---|---|"]
+    for f in fields:
+        if f.required:
+            default = "required"
+        elif f.default is None:
+            default = "none" + (f" (FMU: {f.none_as:g})" if f.none_as is not None else "")
+        elif f.type == "Real":
+            default = f"{f.to_file(f.default):g} {f.file_unit}".strip()
+        elif f.type == "RealList":
+            default = "[]"
+        else:
+            default = repr(f.default) if f.type == "String" else str(f.default)
+        allowed = f.allowed(in_file=True).removeprefix("must be ")
+        desc = f.description + (f" ({', '.join(kinds[f.name])})" if kinds and f.name in kinds else "")
+        key = f"`{f.key}`" + (f" or `{f.fraction_key}`" if f.fraction_key else "")
+        fmu = f"`{fmu_prefix}{f.fmu}`" if f.fmu else "(file only)"
+        rows.append(f"| {key} | {fmu} | {f.unit} | {default} | {allowed} | {desc} |")
+    return "\n".join(rows) + "\n"

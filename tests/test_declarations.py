@@ -1,0 +1,190 @@
+"""Meta-tests of the one-declaration rule (docs/architecture.md, "One declaration per parameter").
+
+Every fault field is declared once (gearcore.fields.Field on the fault class); these tests
+check that each layer is derived from that declaration: the dataclass, the TOML keys, the
+GearMesh FMU variables and their ranges, the FMU parameter mapping, and docs/parameters.md.
+"""
+
+import dataclasses
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+from gearcore import parameter_docs
+from gearcore.fields import REQUIRED
+from gearcore.fmi.master import FAULT_SLOTS, stage_parameters
+from gearcore.spec import FAULT_KEYS
+from gearcore.stiffness.faults import FAULT_TYPES, fault_fields
+
+SLAVES = Path(__file__).resolve().parents[1] / "gearcore" / "fmi" / "slaves"
+
+
+@pytest.fixture(scope="module")
+def gearmesh_vars():
+    sys.path.insert(0, str(SLAVES))
+    try:
+        import GearcoreGearMesh
+    finally:
+        sys.path.remove(str(SLAVES))
+    return {v.name: v for v in GearcoreGearMesh.GearcoreGearMesh.VARIABLES}
+
+
+@pytest.mark.parametrize("kind", list(FAULT_TYPES))
+def test_fault_class_fields_are_its_declaration(kind):
+    cls = FAULT_TYPES[kind]
+    dc = {f.name: f for f in dataclasses.fields(cls)}
+    assert [f.name for f in cls.FIELDS] == list(dc)
+    for f in cls.FIELDS:
+        d = dc[f.name].default
+        if d is not dataclasses.MISSING:
+            assert d == f.default, f.name
+        else:  # the library requires it; files and FMUs give it a default or require it
+            assert f.required or f.name in ("gear", "tooth"), f.name
+
+
+@pytest.mark.parametrize("kind", list(FAULT_TYPES))
+def test_file_keys_come_from_the_declaration(kind):
+    cls = FAULT_TYPES[kind]
+    expected = {"kind"} | {f.key for f in cls.FIELDS} | {f.fraction_key for f in cls.FIELDS if f.fraction_key}
+    assert FAULT_KEYS[kind] == expected
+
+
+def test_gearmesh_fault_variables_are_the_declarations(gearmesh_vars):
+    for i in range(FAULT_SLOTS):
+        for name, (fld, kinds) in fault_fields().items():
+            v = gearmesh_vars[f"fault[{i}].{name}"]
+            assert (v.type, v.unit, v.max) == (fld.type, fld.unit, fld.max)
+            assert v.min == fld.fmu_min
+            assert v.start == fld.fmu_start
+            assert fld.description in v.description and all(k in v.description for k in kinds)
+            if fld.type == "Real" and v.min is not None:  # the start value lies in the declared range
+                assert v.start >= v.min and (v.max is None or v.start <= v.max)
+
+
+@pytest.mark.parametrize("kind", list(FAULT_TYPES))
+def test_fmu_start_values_build_a_valid_fault(kind):
+    """The FMU's start values of a slot make a valid fault of every kind (no hidden range)."""
+    cls = FAULT_TYPES[kind]
+    cls(**{f.name: f.from_fmu(f.fmu_start) for f in cls.FIELDS})
+
+
+def test_stage_parameters_round_trip_every_fault(gearmesh_vars):
+    """A stage's faults map to FMU values and back to equal faults through the declarations."""
+    from gearcore.dynamics.description import load_description
+
+    root = Path(__file__).resolve().parents[1] / "system_models"
+    seen = set()
+    for system in ("two_stage_spur", "helical_spall", "bevel_crack", "helical_breakage"):
+        desc = load_description(root / system)
+        for scen in desc.scenarios:
+            for stage in desc.build(scen).stages.values():
+                p = stage_parameters(stage)
+                for i, fault in enumerate(stage.stiffness.faults):
+                    cls = FAULT_TYPES[p[f"fault[{i}].kind"]]
+                    back = cls(**{f.name: f.from_fmu(p[f"fault[{i}].{f.name}"]) for f in cls.FIELDS})
+                    assert back == fault
+                    assert all(f"fault[{i}].{f.name}" in gearmesh_vars for f in cls.FIELDS)
+                    seen.add(cls.kind)
+    assert seen == {"crack", "spall", "breakage", "chipping"}
+
+
+def test_declared_range_is_the_enforced_range():
+    """A value just outside a declared range is refused by the library, just inside accepted."""
+    for name, (fld, kinds) in fault_fields().items():
+        cls = FAULT_TYPES[kinds[0]]
+        base = {f.name: (f.example if f.default is REQUIRED else f.default) for f in cls.FIELDS}
+        if fld.min is not None and fld.type != "String":
+            below = fld.min - (1 if fld.type == "Integer" else 1e-6 * max(1.0, abs(fld.min)))
+            with pytest.raises(ValueError, match=name):
+                cls(**{**base, name: below})
+        if fld.max is not None:
+            with pytest.raises(ValueError, match=name):
+                cls(**{**base, name: fld.max * (1 + 1e-6)})
+            cls(**{**base, name: fld.max})
+
+
+def test_parameter_docs_are_up_to_date():
+    assert parameter_docs.DOC.read_text(encoding="utf-8") == parameter_docs.render(), \
+        "docs/parameters.md is out of date: run python -m gearcore.parameter_docs"
+
+
+# --- components ----------------------------------------------------------------------------
+from gearcore.dynamics import components as C  # noqa: E402
+from gearcore.dynamics import laws  # noqa: E402
+from gearcore.dynamics.description import COMPONENT_KEYS  # noqa: E402
+
+_NESTED = {"law", "stiffness"}  # a TorqueLaw (own FIELDS) and the MeshStiffnessModel (gearcore.spec)
+
+
+@pytest.mark.parametrize("cls", [C.TorqueLaw, C.Motor, C.Load, C.Shaft, C.Bearing, C.GearStage],
+                         ids=lambda c: c.__name__)
+def test_component_fields_are_its_declaration(cls):
+    nested = _NESTED & {"law", "stiffness"} if cls in (C.Motor, C.Load, C.GearStage) else set()
+    dc = {f.name: f for f in dataclasses.fields(cls) if f.name not in nested}
+    assert [f.name for f in cls.FIELDS] == list(dc)
+    for f in cls.FIELDS:
+        d = dc[f.name].default
+        assert (d is dataclasses.MISSING) == f.required, f.name
+        if d is not dataclasses.MISSING:
+            assert d == f.default, f.name
+
+
+def test_component_file_keys_come_from_the_declarations():
+    for kind, cls in (("Motor", C.Motor), ("Load", C.Load), ("Shaft", C.Shaft), ("Bearing", C.Bearing),
+                      ("GearStage", C.GearStage)):
+        declared = {f.key for f in cls.FIELDS} | ({f.key for f in C.TorqueLaw.FIELDS}
+                                                   if kind in ("Motor", "Load") else set())
+        keys = {k for k, v in COMPONENT_KEYS[kind].items() if v is not None}
+        assert keys == declared, kind
+
+
+def test_law_names_are_the_compiled_law_codes():
+    """The names declared with TorqueLaw select the right branch of the compiled laws."""
+    assert C.LAW_NAMES == {"constant_torque": laws.LAW_CONSTANT, "speed_control": laws.LAW_SPEED_CONTROL,
+                           "curve": laws.LAW_CURVE, "induction": laws.LAW_INDUCTION,
+                           "polynomial": laws.LAW_POLYNOMIAL}
+
+
+def _slave_vars(kind):
+    sys.path.insert(0, str(SLAVES))
+    try:
+        mod = __import__(f"Gearcore{kind}")
+    finally:
+        sys.path.remove(str(SLAVES))
+    return {v.name: v for v in getattr(mod, f"Gearcore{kind}").VARIABLES}
+
+
+@pytest.mark.parametrize("kind, fields", [
+    ("Motor", C.Motor.FIELDS + C.TorqueLaw.FIELDS), ("Load", C.Load.FIELDS + C.TorqueLaw.FIELDS),
+    ("Shaft", C.Shaft.FIELDS), ("Bearing", C.Bearing.FIELDS), ("GearMesh", C.GearStage.FIELDS)])
+def test_fmu_parameters_are_the_component_declarations(kind, fields):
+    variables = _slave_vars(kind)
+    for f in fields:
+        if not f.fmu:
+            assert f.name not in variables  # a table column no FMU carries
+            continue
+        v = variables[f.fmu]
+        assert (v.causality, v.type, v.unit, v.min, v.max) == ("parameter", f.type, f.unit, f.fmu_min, f.max), f.name
+        assert v.description.startswith(f.description) or f.description in v.description, f.name
+
+
+def test_component_parameters_round_trip_through_the_declarations():
+    """Every component of every seed system maps to FMU values that rebuild an equal component."""
+    from gearcore.dynamics.description import load_description
+    from gearcore.fmi.master import fmu_values
+
+    root = Path(__file__).resolve().parents[1] / "system_models"
+    for system in ("two_stage_spur", "helical_spall", "bevel_crack", "helical_breakage"):
+        for name, comp in load_description(root / system).build("healthy").components.items():
+            p = fmu_values(comp)
+            kw = {f.name: f.from_fmu(p[f.fmu]) for f in comp.FIELDS}
+            if isinstance(comp, (C.Motor, C.Load)):
+                lp = fmu_values(comp.law)
+                law = C.TorqueLaw(**{f.name: f.from_fmu(lp[f.fmu]) for f in C.TorqueLaw.FIELDS if f.fmu})
+                assert type(comp)(law=law, **kw) == comp, name
+            elif isinstance(comp, C.GearStage):
+                assert dataclasses.replace(comp, **kw) == comp, name
+            else:
+                assert type(comp)(**kw) == comp, name
