@@ -5,22 +5,11 @@ The names are imported on first use (PEP 562), so that the component declaration
 numpy or numba: an FMU then still builds its variable table and reports the missing package.
 """
 
-import importlib
+from ..lazy import lazy_exports
 
 _WHERE = {"Bearing": "components", "GearStage": "components", "Load": "components",
           "Motor": "components", "Shaft": "components", "TorqueLaw": "components",
           "SimulationResult": "result", "Connection": "system", "System": "system"}
 
 __all__ = sorted(_WHERE)
-
-
-def __getattr__(name):
-    if name not in _WHERE:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_WHERE))
+__getattr__, __dir__ = lazy_exports(__name__, _WHERE)

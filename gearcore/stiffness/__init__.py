@@ -5,22 +5,11 @@ fault declarations, pure Python) imports in a host whose Python lacks numpy: an 
 still builds its variable table and reports the missing package by name.
 """
 
-import importlib
+from ..lazy import lazy_exports
 
 _WHERE = {"Chipping": "faults", "RootCrack": "faults", "Spall": "faults", "ToothBreakage": "faults",
           "MeshStiffness": "mesh", "MeshStiffnessModel": "mesh", "mesh_stiffness": "mesh",
           "TabulatedStiffness": "tabulated", "gwma": "tabulated"}
 
 __all__ = sorted(_WHERE)
-
-
-def __getattr__(name):
-    if name not in _WHERE:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_WHERE))
+__getattr__, __dir__ = lazy_exports(__name__, _WHERE)
