@@ -85,6 +85,10 @@ class Field:
         FMU start value of a required field (FMI needs one).
     fraction_key : str, optional
         Alternative file key giving the value as a fraction of a geometric reference.
+    per_gear : {"", "either", "both"}
+        A value per gear of a pair: files give one number for both gears ("either") or
+        the list ``[pinion, gear]`` ("either" or "both"); the library holds the tuple
+        (pinion, gear); the FMU has ``pinion.<fmu>`` and ``gear.<fmu>``.
     """
 
     name: str
@@ -105,6 +109,7 @@ class Field:
     none_as: float | None = None
     example: object = None
     fraction_key: str | None = None
+    per_gear: str = ""
 
     def __post_init__(self):
         if self.key is None:
@@ -126,6 +131,8 @@ class Field:
 
     def to_file(self, value):
         """An SI value in the file's unit (for messages and written files)."""
+        if self.per_gear and isinstance(value, tuple):
+            return [self.to_file(v) for v in value]
         if self.type == "Real" and isinstance(value, (int, float)) and not isinstance(value, bool):
             return round(value / self.scale, 12)
         if self.type == "RealList" and isinstance(value, (tuple, list)):
@@ -187,11 +194,31 @@ class Field:
         """Raise :class:`ParameterError` (named ``name`` or the field) unless the SI value is allowed."""
         if value is None and self.default is None:
             return
+        if self.per_gear and isinstance(value, (tuple, list)) and len(value) == 2:
+            for g, v in zip(("pinion", "gear"), value):
+                if not self._ok(v, 1.0):
+                    raise ParameterError(f"{g}.{name or self.name}", v, self.allowed())
+            return
         if not self._ok(value, 1.0):
             raise ParameterError(name or self.name, value, self.allowed())
 
     def from_file(self, raw, name: str):
-        """The SI value of a file entry ``raw`` under key ``name``, checked in the file's unit."""
+        """The SI value of a file entry ``raw`` under key ``name``, checked in the file's unit
+        (a per-gear field: the tuple (pinion, gear))."""
+        if self.per_gear:
+            two = (f"a list of two {'integers' if self.type == 'Integer' else 'numbers'} [pinion, gear], "
+                   f"each {self.allowed(in_file=True).removeprefix('must be ')}")
+            if isinstance(raw, list):
+                if len(raw) != 2:
+                    raise ParameterError(name, raw, f"must be {two}")
+                return tuple(self._one_from_file(x, f"{name}[{i}]") for i, x in enumerate(raw))
+            if self.per_gear == "both":
+                raise ParameterError(name, raw, f"must be {two}")
+            x = self._one_from_file(raw, name)
+            return (x, x)
+        return self._one_from_file(raw, name)
+
+    def _one_from_file(self, raw, name: str):
         if not self._ok(raw, self.scale):
             raise ParameterError(name, raw, self.allowed(in_file=True))
         if self.type == "Real":
@@ -262,7 +289,13 @@ def markdown_table(fields, *, fmu_prefix: str = "", kinds: dict | None = None) -
             default = repr(f.default) if f.type == "String" else str(f.default)
         allowed = f.allowed(in_file=True).removeprefix("must be ")
         desc = f.description + (f" ({', '.join(kinds[f.name])})" if kinds and f.name in kinds else "")
-        key = f"`{f.key}`" + (f" or `{f.fraction_key}`" if f.fraction_key else "")
-        fmu = f"`{fmu_prefix}{f.fmu}`" if f.fmu else "(file only)"
+        key = f"`{f.key}`" + (f" or `{f.fraction_key}`" if f.fraction_key else "") \
+            + (" (number or [pinion, gear])" if f.per_gear == "either" else " ([pinion, gear])" if f.per_gear else "")
+        if not f.fmu:
+            fmu = "(file only)"
+        elif f.per_gear:
+            fmu = f"`{fmu_prefix}pinion.{f.fmu}`, `{fmu_prefix}gear.{f.fmu}`"
+        else:
+            fmu = f"`{fmu_prefix}{f.fmu}`"
         rows.append(f"| {key} | {fmu} | {f.unit} | {default} | {allowed} | {desc} |")
     return "\n".join(rows) + "\n"

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
-from .errors import require, require_finite_positive
+from .fields import Field, check_fields
 
 
 @dataclass(frozen=True)
@@ -22,12 +23,15 @@ class Material:
     youngs_modulus: float = 206.8e9
     poisson_ratio: float = 0.3
 
+    FIELDS: ClassVar[tuple] = (
+        Field("youngs_modulus", "Pa", "Young's modulus E of both gears", default=206.8e9,
+              file_unit="GPa", min=0.0, min_open=True),
+        Field("poisson_ratio", "1", "Poisson's ratio nu of both gears", default=0.3, min=0.0,
+              min_open=True, max=0.5, max_open=True),
+    )
+
     def __post_init__(self):
-        require_finite_positive("youngs_modulus", self.youngs_modulus, "Pa")
-        require(
-            isinstance(self.poisson_ratio, (int, float)) and 0.0 < self.poisson_ratio < 0.5,
-            "poisson_ratio", self.poisson_ratio, "must be a number in (0, 0.5)",
-        )
+        check_fields(self, self.FIELDS)
 
     @property
     def shear_modulus(self) -> float:

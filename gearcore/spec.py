@@ -18,12 +18,13 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 from .errors import ParameterError
-from .geometry import BevelPair, CylindricalPair
+from .geometry import BevelPair
 from .material import Material
 from .stiffness import MeshStiffnessModel, TabulatedStiffness
 from .stiffness.faults import FAULT_TYPES, fault_fields
+from .stiffness.model_fields import (ALIASES, PAIR_FIELDS, SLICES, TRANSVERSE_PRESSURE_ANGLE,
+                                     build_pair)
 
-PAIR_KINDS = ("spur", "helical", "bevel")
 FAULT_KINDS = (*FAULT_TYPES, "table")
 MM, DEG, GPA = 1e-3, math.pi / 180.0, 1e9
 
@@ -48,16 +49,6 @@ def _number(key, v, *, positive=False, nonnegative=False, integer=False):
     return v
 
 
-def _pairable(key, v, **kw):
-    """A number, or a list of two numbers (pinion, gear)."""
-    if isinstance(v, list):
-        if len(v) != 2:
-            raise ParameterError(key, v, "must be a number or a list of two numbers [pinion, gear]")
-        return tuple(_number(f"{key}[{i}]", x, **kw) for i, x in enumerate(v))
-    x = _number(key, v, **kw)
-    return (x, x)
-
-
 def _string(key, v, allowed):
     if not isinstance(v, str) or v not in allowed:
         raise ParameterError(key, v, f"must be one of {', '.join(repr(a) for a in allowed)}")
@@ -73,23 +64,11 @@ def _check_keys(section: str, table: dict, allowed: dict) -> None:
                                  f"unknown key; allowed: {', '.join(sorted(allowed))}")
 
 
-PAIR_KEYS = {
-    "kind": "spur | helical | bevel",
-    "teeth": "[pinion, gear] tooth counts",
-    "module_mm": "normal module (bevel: outer transverse module), mm",
-    "pressure_angle_deg": "normal pressure angle, deg (default 20)",
-    "transverse_pressure_angle_deg": "transverse pressure angle, deg (instead of the normal one)",
-    "helix_angle_deg": "helix angle at the reference cylinder, deg",
-    "face_width_mm": "face width, mm",
-    "addendum_coefficient": "h_a*, number or [pinion, gear] (default 1.0)",
-    "dedendum_coefficient": "h_f*, number or [pinion, gear] (default 1.25)",
-    "rack_tip_radius_coefficient": "rho_fP*, basic-rack tip radius / module (default 0.38)",
-    "profile_shift": "x, number or [pinion, gear] (default 0)",
-    "bore_radius_mm": "hub bore radius, number or [pinion, gear], mm",
-    "center_distance_mm": "operating centre distance, mm (cylindrical pairs)",
-    "shaft_angle_deg": "shaft angle, deg (bevel, default 90)",
-}
-MATERIAL_KEYS = {"youngs_modulus_GPa": "Young's modulus, GPa", "poisson_ratio": "Poisson's ratio"}
+PAIR_KEYS_BY_NAME = {f.name: f for f in PAIR_FIELDS}
+#: The [pair] and [material] keys, from their declarations (gearcore.stiffness.model_fields,
+#: gearcore.material.Material.FIELDS).
+PAIR_KEYS = {f.key: f for f in (*PAIR_FIELDS, TRANSVERSE_PRESSURE_ANGLE)}
+MATERIAL_KEYS = {f.key: f for f in Material.FIELDS}
 STIFFNESS_KEYS = {"slices": "face-width slices", "points_per_mesh": "samples per mesh period",
                   "mesh_periods": "mesh periods to cover (default: a revolution of the faulty gear)",
                   "gwma_sigma_deg": "Gaussian-weighted moving average sigma, deg of pinion angle"}
@@ -105,19 +84,11 @@ TOP_KEYS = {"pair": "", "material": "", "fault": "", "stiffness": "", "meta": ""
 
 # dataclass parameter names -> (spec key, factor from SI to the spec unit)
 _RENAME = {
-    "teeth": ("pair.teeth", 1), "normal_module": ("pair.module_mm", 1 / MM),
-    "outer_module": ("pair.module_mm", 1 / MM),
-    "normal_pressure_angle": ("pair.pressure_angle_deg", 1 / DEG),
-    "helix_angle": ("pair.helix_angle_deg", 1 / DEG), "profile_shift": ("pair.profile_shift", 1),
-    "addendum_coefficient": ("pair.addendum_coefficient", 1),
-    "dedendum_coefficient": ("pair.dedendum_coefficient", 1),
-    "rack_tip_radius_coefficient": ("pair.rack_tip_radius_coefficient", 1),
-    "bore_radius": ("pair.bore_radius_mm", 1 / MM), "face_width": ("pair.face_width_mm", 1 / MM),
-    "center_distance": ("pair.center_distance_mm", 1 / MM),
-    "shaft_angle": ("pair.shaft_angle_deg", 1 / DEG),
+    **{f.name: (f"pair.{f.key}", 1 / f.scale) for f in PAIR_FIELDS},
+    **{alias: (f"pair.{PAIR_KEYS_BY_NAME[name].key}", 1 / PAIR_KEYS_BY_NAME[name].scale)
+       for alias, name in ALIASES.items()},
     "transverse_contact_ratio": ("pair (transverse contact ratio)", 1),
-    "youngs_modulus": ("material.youngs_modulus_GPa", 1 / GPA),
-    "poisson_ratio": ("material.poisson_ratio", 1),
+    **{f.name: (f"material.{f.key}", 1 / f.scale) for f in Material.FIELDS},
     **{name: (f.key, 1 / f.scale) for name, (f, _) in fault_fields().items()},
 }
 
@@ -227,9 +198,7 @@ def parse_spec(data: dict, base_dir: Path | str = ".", path: Path | None = None)
     faults = _parse_faults(data.get("fault", []), pair, Path(base_dir))
     opts = data.get("stiffness", {})
     _check_keys("stiffness", opts, STIFFNESS_KEYS)
-    slices = opts.get("slices")
-    if slices is not None:
-        _number("stiffness.slices", slices, positive=True, integer=True)
+    slices = SLICES.from_file(opts["slices"], "stiffness.slices") if "slices" in opts else None
     ppm = opts.get("points_per_mesh", 50)
     _number("stiffness.points_per_mesh", ppm, positive=True, integer=True)
     periods = opts.get("mesh_periods")
@@ -242,81 +211,45 @@ def parse_spec(data: dict, base_dir: Path | str = ".", path: Path | None = None)
     return spec
 
 
+def _read(section: str, table: dict, fields) -> dict:
+    """Field name -> SI value of the keys a file table gives (checked in the file's units)."""
+    out = {}
+    for f in fields:
+        if f.key in table:
+            out[f.name] = f.from_file(table[f.key], f"{section}.{f.key}")
+    return out
+
+
 def _parse_material(m: dict) -> Material:
     _check_keys("material", m, MATERIAL_KEYS)
-    e = _number("material.youngs_modulus_GPa", m.get("youngs_modulus_GPa", 206.8), positive=True)
-    nu = _number("material.poisson_ratio", m.get("poisson_ratio", 0.3))
     try:
-        return Material(e * GPA, nu)
+        return Material(**_read("material", m, Material.FIELDS))
     except ParameterError as err:
         raise _translate(err) from None
 
 
 def _parse_pair(p: dict):
     _check_keys("pair", p, PAIR_KEYS)
-    kind = _string("pair.kind", p.get("kind", "spur"), PAIR_KINDS)
-    for required in ("teeth", "module_mm", "face_width_mm"):
-        if required not in p:
-            raise ParameterError(f"pair.{required}", None, f"missing: {PAIR_KEYS[required]}")
-    teeth = p["teeth"]
-    if not (isinstance(teeth, list) and len(teeth) == 2):
-        raise ParameterError("pair.teeth", teeth, "must be a list of two integers [pinion, gear]")
-    for i, z in enumerate(teeth):
-        _number(f"pair.teeth[{i}]", z, integer=True)
-        if z < 5:
-            raise ParameterError(f"pair.teeth[{i}]", z, "must be an integer >= 5")
-    module = _number("pair.module_mm", p["module_mm"], positive=True) * MM
-    width = _number("pair.face_width_mm", p["face_width_mm"], positive=True) * MM
-    helix = _number("pair.helix_angle_deg", p.get("helix_angle_deg", 0.0)) * DEG
-    if kind == "spur" and helix != 0.0:
-        raise ParameterError("pair.helix_angle_deg", p["helix_angle_deg"],
-                             "must be 0 for kind = 'spur' (use kind = 'helical')")
-    if kind == "helical" and helix == 0.0:
-        raise ParameterError("pair.helix_angle_deg", p.get("helix_angle_deg", 0.0),
-                             "must be non-zero for kind = 'helical'")
-    if "pressure_angle_deg" in p and "transverse_pressure_angle_deg" in p:
-        raise ParameterError("pair.transverse_pressure_angle_deg", p["transverse_pressure_angle_deg"],
-                             "give either pressure_angle_deg (normal) or "
-                             "transverse_pressure_angle_deg, not both")
-    if "transverse_pressure_angle_deg" in p:
-        at = _number("pair.transverse_pressure_angle_deg", p["transverse_pressure_angle_deg"],
-                     positive=True) * DEG
-        if not 5 * DEG <= at <= 40 * DEG:
-            raise ParameterError("pair.transverse_pressure_angle_deg",
-                                 p["transverse_pressure_angle_deg"], "must lie in [5, 40] deg")
-        alpha_n = math.atan(math.tan(at) * math.cos(helix))
-    else:
-        alpha_n = _number("pair.pressure_angle_deg", p.get("pressure_angle_deg", 20.0),
-                          positive=True) * DEG
-    x = _pairable("pair.profile_shift", p.get("profile_shift", 0.0))
-    ha = _pairable("pair.addendum_coefficient", p.get("addendum_coefficient", 1.0), positive=True)
-    hf = _pairable("pair.dedendum_coefficient", p.get("dedendum_coefficient", 1.25), positive=True)
-    rho = _pairable("pair.rack_tip_radius_coefficient", p.get("rack_tip_radius_coefficient", 0.38),
-                    nonnegative=True)
-    if "bore_radius_mm" not in p:
-        raise ParameterError("pair.bore_radius_mm", None,
-                             "missing: the hub bore radius enters the fillet-foundation term "
-                             "(Sainsot 2004); give a number or [pinion, gear] in mm")
-    bore = tuple(v * MM for v in _pairable("pair.bore_radius_mm", p["bore_radius_mm"], positive=True))
+    v = _read("pair", p, PAIR_FIELDS)
+    for f in PAIR_FIELDS:
+        if f.required and f.name not in v:
+            extra = (" (enters the fillet-foundation term, Sainsot 2004; a number or [pinion, gear])"
+                     if f.name == "bore_radius" else "")
+            raise ParameterError(f"pair.{f.key}", None,
+                                 f"missing: {f.description}{', ' + f.file_unit if f.file_unit else ''}{extra}")
+    alt = TRANSVERSE_PRESSURE_ANGLE
+    if alt.key in p:
+        if "pressure_angle" in v:
+            raise ParameterError(f"pair.{alt.key}", p[alt.key], "give either pressure_angle_deg "
+                                 "(normal) or transverse_pressure_angle_deg, not both")
+        at = alt.from_file(p[alt.key], f"pair.{alt.key}")
+        v["pressure_angle"] = math.atan(math.tan(at) * math.cos(v.get("helix_angle", 0.0)))
+    if "shaft_angle" in v and v.get("kind", "spur") != "bevel":
+        raise ParameterError("pair.shaft_angle_deg", p["shaft_angle_deg"], "only for kind = 'bevel'")
     try:
-        if kind == "bevel":
-            if "center_distance_mm" in p:
-                raise ParameterError("pair.center_distance_mm", p["center_distance_mm"],
-                                     "not used by bevel pairs (the cone geometry fixes it)")
-            sigma = _number("pair.shaft_angle_deg", p.get("shaft_angle_deg", 90.0), positive=True) * DEG
-            pair = BevelPair(tuple(teeth), module, width, alpha_n, sigma, x, ha, hf, rho, bore)
-        else:
-            if "shaft_angle_deg" in p:
-                raise ParameterError("pair.shaft_angle_deg", p["shaft_angle_deg"],
-                                     "only for kind = 'bevel'")
-            a = p.get("center_distance_mm")
-            if a is not None:
-                a = _number("pair.center_distance_mm", a, positive=True) * MM
-            pair = CylindricalPair.from_teeth(tuple(teeth), module, width, alpha_n, helix, x, ha,
-                                              hf, rho, bore, a)
+        return build_pair(v)
     except ParameterError as err:
         raise _translate(err) from None
-    return pair
 
 
 def _gear_teeth(pair, which):

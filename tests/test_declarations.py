@@ -188,3 +188,71 @@ def test_component_parameters_round_trip_through_the_declarations():
                 assert dataclasses.replace(comp, **kw) == comp, name
             else:
                 assert type(comp)(**kw) == comp, name
+
+
+# --- gear pair, material, slicing ------------------------------------------------------------
+from gearcore.material import Material  # noqa: E402
+from gearcore.spec import MATERIAL_KEYS, PAIR_KEYS, parse_spec  # noqa: E402
+from gearcore.stiffness.model_fields import (ALIASES, PAIR_FIELDS, SLICES, TRANSVERSE_PRESSURE_ANGLE,  # noqa: E402
+                                             build_pair, pair_values)
+
+
+def test_material_fields_are_its_declaration():
+    assert [f.name for f in Material.FIELDS] == [f.name for f in dataclasses.fields(Material)]
+    assert set(MATERIAL_KEYS) == {f.key for f in Material.FIELDS}
+
+
+def test_pair_file_keys_are_the_declarations():
+    assert set(PAIR_KEYS) == {f.key for f in PAIR_FIELDS} | {TRANSVERSE_PRESSURE_ANGLE.key}
+
+
+def test_gearmesh_pair_variables_are_the_declarations(gearmesh_vars):
+    for f in PAIR_FIELDS + Material.FIELDS + (SLICES,):
+        names = [f"{g}.{f.fmu}" for g in ("pinion", "gear")] if f.per_gear else [f.fmu]
+        for n in names:
+            v = gearmesh_vars[n]
+            assert (v.type, v.unit, v.min, v.max) == (f.type, f.unit, f.fmu_min, f.max), n
+            assert v.description.startswith(f.description), n
+
+
+def test_every_seed_pair_round_trips_through_the_pair_table():
+    from gearcore.dynamics.description import load_description
+
+    root = Path(__file__).resolve().parents[1] / "system_models"
+    for system in ("two_stage_spur", "helical_spall", "bevel_crack", "helical_breakage"):
+        for stage in load_description(root / system).build("healthy").stages.values():
+            assert build_pair(pair_values(stage.pair)) == stage.pair
+
+
+_SPEC = {"pair": {"kind": "spur", "teeth": [19, 48], "module_mm": 3.2, "face_width_mm": 16,
+                  "bore_radius_mm": 10}}
+
+
+@pytest.mark.parametrize("fld", [f for f in PAIR_FIELDS if f.min is not None or f.max is not None],
+                         ids=lambda f: f.name)
+def test_pair_ranges_are_enforced_as_declared(fld):
+    """A file value just outside a declared bound is refused naming its key; the geometry
+    itself (not only the file reader) refuses it too, so an FMU cannot pass it either."""
+    for bound, sign in ((fld.min, -1), (fld.max, +1)):
+        if bound is None:
+            continue
+        step = 1 if fld.type == "Integer" else 1e-6 * max(1.0, abs(bound))
+        outside = bound + sign * step if not (fld.min_open and sign < 0) else bound
+        raw = fld.to_file(outside)
+        raw = [raw, raw] if fld.per_gear == "both" else raw
+        spec = {"pair": {**_SPEC["pair"], fld.key: raw}}
+        if fld.name == "helix_angle":
+            spec["pair"]["kind"] = "helical"
+        if fld.name == "shaft_angle":
+            spec["pair"].update(kind="bevel", teeth=[18, 36], module_mm=4.0, face_width_mm=12)
+        with pytest.raises(ValueError, match=fld.key):
+            parse_spec(spec)
+        table = pair_values(parse_spec(_SPEC).pair)
+        table[fld.name] = (outside, table[fld.name][1]) if fld.per_gear else outside
+        if fld.name == "helix_angle":
+            table["kind"] = "helical"
+        if fld.name in ("shaft_angle", "center_distance"):
+            continue  # cross-field rules of the pair (bevel only / cylindrical only)
+        names = [fld.name] + [a for a, n in ALIASES.items() if n == fld.name]
+        with pytest.raises(ValueError, match="|".join(names)):  # refused for this field's range
+            build_pair(table)

@@ -27,7 +27,7 @@ from ..dynamics.result import SimulationResult
 from ..dynamics.system import System
 from .. import interrupt
 from ..errors import GearcoreError, ParameterError, require
-from ..geometry import BevelPair
+from ..stiffness.model_fields import PAIR_FIELDS, pair_values
 
 KIND_OF = {Motor: "Motor", Load: "Load", Shaft: "Shaft", Bearing: "Bearing", GearStage: "GearMesh"}
 from ..choices import COUPLINGS  # noqa: E402
@@ -68,29 +68,14 @@ def stage_parameters(stage: GearStage) -> dict:
     model (per-gear tooth proportions, up to FAULT_SLOTS faults of any kind on either gear,
     off-centre spalls, and a tabulated stiffness by its file)."""
     model = stage.stiffness
-    pair = model.pair
-    p = {"youngs_modulus": model.material.youngs_modulus, "poisson_ratio": model.material.poisson_ratio,
-         "slices": int(model.layout.count), **fmu_values(stage)}
-    if isinstance(pair, BevelPair):
-        p.update({"kind": "bevel", "module": pair.outer_module, "pressure_angle": pair.pressure_angle,
-                  "face_width": pair.face_width, "shaft_angle": pair.shaft_angle,
-                  "pinion.teeth": pair.teeth[0], "gear.teeth": pair.teeth[1]})
-        for i, g in enumerate(("pinion", "gear")):
-            p.update({f"{g}.addendum_coefficient": pair.addendum_coefficient[i],
-                      f"{g}.dedendum_coefficient": pair.dedendum_coefficient[i],
-                      f"{g}.rack_tip_radius_coefficient": pair.rack_tip_radius_coefficient[i],
-                      f"{g}.profile_shift": pair.profile_shift[i], f"{g}.bore_radius": pair.bore_radius[i]})
-    else:
-        g1 = pair.pinion
-        p.update({"kind": "helical" if g1.helix_angle else "spur", "module": g1.normal_module,
-                  "pressure_angle": g1.normal_pressure_angle, "helix_angle": g1.helix_angle,
-                  "face_width": pair.face_width, "pinion.teeth": g1.teeth, "gear.teeth": pair.gear.teeth,
-                  "center_distance": pair.center_distance or 0.0})
-        for name, g in (("pinion", pair.pinion), ("gear", pair.gear)):
-            p.update({f"{name}.addendum_coefficient": g.addendum_coefficient,
-                      f"{name}.dedendum_coefficient": g.dedendum_coefficient,
-                      f"{name}.rack_tip_radius_coefficient": g.rack_tip_radius_coefficient,
-                      f"{name}.profile_shift": g.profile_shift, f"{name}.bore_radius": g.bore_radius})
+    p = {**fmu_values(model.material), "slices": int(model.layout.count), **fmu_values(stage)}
+    table = pair_values(model.pair)
+    for f in PAIR_FIELDS:
+        value = table[f.name]
+        if f.per_gear:
+            p.update({f"{g}.{f.fmu}": f.to_fmu(x) for g, x in zip(("pinion", "gear"), value)})
+        else:
+            p[f.fmu] = f.to_fmu(value)
     require(len(model.faults) <= FAULT_SLOTS, "faults", len(model.faults),
             f"a GearMesh FMU carries at most {FAULT_SLOTS} tooth faults")
     for i in range(FAULT_SLOTS):

@@ -17,15 +17,15 @@ try:  # a package missing from the host's Python is reported at initialisation, 
     import numpy as np
 
     from gearcore.dynamics.coupled import StageModel
-    from gearcore.geometry import BevelPair, CylindricalPair
-    from gearcore.material import Material
     from gearcore.stiffness import MeshStiffnessModel, TabulatedStiffness
     _MISSING = None
 except ImportError as _exc:
     _MISSING = _exc
 
 from gearcore.dynamics.components import GearStage  # pure declarations
+from gearcore.material import Material
 from gearcore.stiffness.faults import FAULT_TYPES, fault_fields
+from gearcore.stiffness.model_fields import ALIASES, PAIR_FIELDS, SLICES, build_pair
 
 _AXES = ("x", "y", "z")
 _DEG = math.pi / 180
@@ -48,14 +48,11 @@ def _fault_vars(i):
                     for fld, kinds in fault_fields().values()])
 
 
-def _gear_vars(g, mass, inertia, bore, w, tau):
+def _gear_vars(g, teeth, mass, inertia, bore, w, tau):
     return (
-        Var(f"{g}.teeth", PARAMETER, "Integer", {"pinion": 36, "gear": 90}[g], "1", f"number of teeth of the {g}", 5),
-        Var(f"{g}.profile_shift", PARAMETER, "Real", 0.0, "1", f"profile shift coefficient x of the {g}", -1.5, 1.5),
-        Var(f"{g}.addendum_coefficient", PARAMETER, "Real", 1.0, "1", f"addendum coefficient h_a* of the {g}", 0.0, 2.0),
-        Var(f"{g}.dedendum_coefficient", PARAMETER, "Real", 1.25, "1", f"dedendum coefficient h_f* of the {g} (rack addendum)", 0.0, 2.5),
-        Var(f"{g}.rack_tip_radius_coefficient", PARAMETER, "Real", 0.38, "1", f"basic-rack tip radius / module of the {g} (root fillet)", 0.0, 0.6),
-        Var(f"{g}.bore_radius", PARAMETER, "Real", bore, "m", f"hub bore radius of the {g} (fillet-foundation term, Sainsot 2004)", 0.0),
+        # the per-gear pair fields (gearcore.stiffness.model_fields) with this gear's start values
+        *[field_var(f, {"teeth": teeth, "bore_radius": bore}.get(f.name), prefix=f"{g}.",
+                    description=f"{f.description} of the {g}") for f in PAIR_FIELDS if f.per_gear],
         *[field_var(f, {"mass": mass, "inertia": inertia}[f.fmu.split(".")[1]]) for f in GearStage.FIELDS
           if f.fmu.startswith(g + ".")],
         Var(f"{g}.phi_start", PARAMETER, "Real", 0.0, "rad", f"initial rotation of the {g} (0 = pair 0 at start of contact)"),
@@ -84,17 +81,13 @@ class GearcoreGearMesh(GearcoreSlave):
 
     description = "Gear pair (spur, helical, straight bevel) with both gear bodies and fault-aware time-varying mesh stiffness (gearcore GearStage)"
     VARIABLES = shared("GearMesh", (
-        Var("kind", PARAMETER, "String", "spur", "1", "pair kind: spur | helical | bevel"),
+        # pair, material and slicing from their declarations (docs/architecture.md, "One
+        # declaration per parameter"); defaults: seed 004's second stage
+        *[field_var(f, description=f.description + (": " + " | ".join(f.choices) if f.choices else ""))
+          for f in PAIR_FIELDS if not f.per_gear],
         sensor_variable(),
-        Var("module", PARAMETER, "Real", 1.5e-3, "m", "normal module (bevel: outer transverse module)", 0.0),
-        Var("pressure_angle", PARAMETER, "Real", 20 * _DEG, "rad", "normal pressure angle", 5 * _DEG, 35 * _DEG),
-        Var("helix_angle", PARAMETER, "Real", 0.0, "rad", "helix angle at the reference cylinder (helical)", -45 * _DEG, 45 * _DEG),
-        Var("face_width", PARAMETER, "Real", 15e-3, "m", "face width", 0.0),
-        Var("center_distance", PARAMETER, "Real", 0.0, "m", "operating centre distance (0: zero-backlash distance; cylindrical pairs)", 0.0),
-        Var("shaft_angle", PARAMETER, "Real", 90 * _DEG, "rad", "shaft angle (bevel)", 10 * _DEG, 170 * _DEG),
-        Var("youngs_modulus", PARAMETER, "Real", 206.8e9, "Pa", "Young's modulus of both gears", 0.0),
-        Var("poisson_ratio", PARAMETER, "Real", 0.3, "1", "Poisson's ratio of both gears", 0.0, 0.5),
-        Var("slices", PARAMETER, "Integer", 0, "1", "face-width slices (0: 100 for helical and bevel, 1 for spur unless a fault covers part of the face)", 0, 2000),
+        *[field_var(f) for f in Material.FIELDS],
+        field_var(SLICES),
         # mesh and dynamics parameters from GearStage.FIELDS (mesh damping ratio 0.05 to start)
         *[field_var(f, {"mesh_damping_ratio": 0.05}.get(f.name)) for f in GearStage.FIELDS if "." not in f.fmu],
         *[v for i in range(FAULT_SLOTS) for v in _fault_vars(i)],
@@ -102,8 +95,8 @@ class GearcoreGearMesh(GearcoreSlave):
         Var("table.span", PARAMETER, "String", "auto", "1", "what the table covers: auto | mesh | revolution"),
         Var("table.gwma_sigma", PARAMETER, "Real", 0.0, "rad", "GWMA smoothing of the table, pinion angle", 0.0),
         # defaults: seed 004 stage 2 at its operating point (pinion 11.38 N.m, 87.95 rad/s)
-        *_gear_vars("pinion", 0.294, 1.21e-4, 10e-3, 87.947, 11.379),
-        *_gear_vars("gear", 1.79, 3.89e-3, 15e-3, 35.179, -28.448),
+        *_gear_vars("pinion", 36, 0.294, 1.21e-4, 10e-3, 87.947, 11.379),
+        *_gear_vars("gear", 90, 1.79, 3.89e-3, 15e-3, 35.179, -28.448),
         Var("dte", OUTPUT, "Real", 0.0, "m", "dynamic transmission error lambda along the line of action (through the sensor filter)"),
         Var("dte_velocity", OUTPUT, "Real", 0.0, "m/s", "time derivative of the DTE (through the sensor filter)"),
         Var("dte_acceleration", OUTPUT, "Real", 0.0, "m/s2", "second time derivative of the DTE (through the sensor filter)"),
@@ -114,21 +107,11 @@ class GearcoreGearMesh(GearcoreSlave):
     # --- parameters -> gearcore ----------------------------------------------------------
     def _pair(self):
         v = self.values
-        two = lambda key: (v[f"pinion.{key}"], v[f"gear.{key}"])
-        kind = v["kind"]
-        self.require(kind in ("spur", "helical", "bevel"), "kind", kind, "must be spur, helical or bevel")
-        if kind == "bevel":
-            return BevelPair((v["pinion.teeth"], v["gear.teeth"]), v["module"], v["face_width"],
-                             v["pressure_angle"], v["shaft_angle"], two("profile_shift"),
-                             two("addendum_coefficient"), two("dedendum_coefficient"),
-                             two("rack_tip_radius_coefficient"), two("bore_radius"))
-        self.require((kind == "spur") == (v["helix_angle"] == 0.0), "helix_angle", v["helix_angle"],
-                     "must be 0 for kind = spur and non-zero for kind = helical")
-        return CylindricalPair.from_teeth(
-            (v["pinion.teeth"], v["gear.teeth"]), v["module"], v["face_width"], v["pressure_angle"],
-            v["helix_angle"], two("profile_shift"), two("addendum_coefficient"), two("dedendum_coefficient"),
-            two("rack_tip_radius_coefficient"), two("bore_radius"),
-            v["center_distance"] if v["center_distance"] > 0 else None)
+        table = {f.name: (v[f"pinion.{f.fmu}"], v[f"gear.{f.fmu}"]) if f.per_gear else f.from_fmu(v[f.fmu])
+                 for f in PAIR_FIELDS}
+        for f in PAIR_FIELDS:
+            f.check(table[f.name])
+        return build_pair(table)
 
     def _faults(self):
         """The faults of the used slots (in slot order) and their slot numbers, and the table."""
@@ -177,8 +160,8 @@ class GearcoreGearMesh(GearcoreSlave):
         try:
             pair = self._pair()
             faults = self._faults()
-            model = MeshStiffnessModel(pair, Material(v["youngs_modulus"], v["poisson_ratio"]), faults,
-                                       v["slices"] if v["slices"] > 0 else None)
+            model = MeshStiffnessModel(pair, Material(**field_kwargs(v, Material.FIELDS)), faults,
+                                       SLICES.from_fmu(v["slices"]))
             stage = GearStage(model, **field_kwargs(v, GearStage.FIELDS))
         except ValueError as exc:
             raise ValueError(self._fmi_name(str(exc), getattr(self, "_slots", []))) from None
@@ -219,8 +202,7 @@ class GearcoreGearMesh(GearcoreSlave):
     @staticmethod
     def _fmi_name(text, slots=()):
         # library names -> FMU variable names (the value is SI in both)
-        mapping = {"normal_module": "module", "outer_module": "module",
-                   "normal_pressure_angle": "pressure_angle", **{f.name: f.fmu for f in GearStage.FIELDS}}
+        mapping = {**ALIASES, **{f.name: f.fmu for f in GearStage.FIELDS}}
         name, sep, rest = text.partition(" = ")
         if name.startswith("fault["):  # the library counts used faults; the FMU its slots
             k = int(name[6:name.index("]")])

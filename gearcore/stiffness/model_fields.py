@@ -1,0 +1,113 @@
+"""The flat parameters of a mesh stiffness model, declared once (gearcore.fields).
+
+Specification and system files (the ``[pair]`` table) and the GearMesh FMU give a gear pair
+as one flat table: its kind, tooth counts, module, angles, face width and the per-gear tooth
+proportions.  :data:`PAIR_FIELDS` declares that table; :func:`build_pair` makes the
+geometry object of it and :func:`pair_values` flattens one back, so the file reader
+(``gearcore/spec.py``), the FMU (``GearcoreGearMesh``) and the FMU parameter mapping
+(``gearcore.fmi.master.stage_parameters``) share one declaration.  The material is
+``gearcore.material.Material.FIELDS``; :data:`SLICES` the slicing option.
+
+Pure Python at import (the geometry is imported when a pair is built), like every declaration.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..errors import ParameterError
+from ..fields import Field
+
+DEG = math.pi / 180.0
+
+PAIR_KINDS = ("spur", "helical", "bevel")
+
+#: The pair table; ``per_gear`` fields are (pinion, gear) tuples.
+PAIR_FIELDS = (
+    Field("kind", "1", "pair kind", type="String", default="spur", choices=PAIR_KINDS),
+    Field("teeth", "1", "number of teeth", type="Integer", min=5, per_gear="both",
+          example=36),
+    Field("module", "m", "normal module (bevel: outer transverse module)", file_unit="mm", min=0.0,
+          min_open=True, example=1.5e-3),
+    Field("pressure_angle", "rad", "normal pressure angle", default=20 * DEG, file_unit="deg",
+          min=5 * DEG, max=35 * DEG),
+    Field("helix_angle", "rad", "helix angle at the reference cylinder (0 for spur, non-zero for "
+          "helical)", default=0.0, file_unit="deg", min=-45 * DEG, max=45 * DEG),
+    Field("face_width", "m", "face width", file_unit="mm", min=0.0, min_open=True, example=15e-3),
+    Field("center_distance", "m", "operating centre distance (none: the zero-backlash distance; "
+          "cylindrical pairs)", default=None, file_unit="mm", min=0.0, none_as=0.0),
+    Field("shaft_angle", "rad", "shaft angle (bevel)", default=90 * DEG, file_unit="deg",
+          min=10 * DEG, max=170 * DEG),
+    Field("profile_shift", "1", "profile shift coefficient x", default=0.0, min=-1.5, max=1.5,
+          per_gear="either"),
+    Field("addendum_coefficient", "1", "addendum coefficient h_a*", default=1.0, min=0.0,
+          min_open=True, max=2.0, per_gear="either"),
+    Field("dedendum_coefficient", "1", "dedendum coefficient h_f* (the basic rack's addendum)",
+          default=1.25, min=0.0, min_open=True, max=2.5, per_gear="either"),
+    Field("rack_tip_radius_coefficient", "1", "basic-rack tip radius / module (generates the root "
+          "fillet)", default=0.38, min=0.0, max=0.6, per_gear="either"),
+    Field("bore_radius", "m", "hub bore radius (fillet-foundation term, Sainsot 2004)",
+          file_unit="mm", min=0.0, per_gear="either", example=10e-3),
+)
+
+#: The per-gear tooth proportions, in the order the geometry constructors take them.
+PER_GEAR = tuple(f for f in PAIR_FIELDS if f.per_gear == "either")
+
+#: A file-only alternative to ``pressure_angle`` (seed 000 gives the transverse angle).
+TRANSVERSE_PRESSURE_ANGLE = Field(
+    "transverse_pressure_angle", "rad", "transverse pressure angle (instead of the normal one)",
+    default=None, file_unit="deg", min=5 * DEG, max=40 * DEG, fmu="")
+
+#: Face-width slices of the stiffness model (None: the model's default).
+SLICES = Field("slices", "1", "face-width slices (none: 100 for helical and bevel pairs; spur 1, "
+               "or 100 when a fault covers only part of the face)", type="Integer", default=None,
+               none_as=0, min=1, max=2000)
+
+#: Geometry attribute names that the pair table calls otherwise (for messages).
+ALIASES = {"normal_module": "module", "outer_module": "module", "normal_pressure_angle": "pressure_angle"}
+
+
+def build_pair(v: dict):
+    """The CylindricalPair or BevelPair of a pair table ``v`` (field name -> SI value).
+
+    Cross-field rules: a spur pair has no helix angle and a helical pair one; only bevel
+    pairs take a shaft angle and only cylindrical pairs a centre distance.
+    """
+    from ..geometry import BevelPair, CylindricalPair
+
+    kind = v.get("kind", "spur")
+    if kind != "helical" and v.get("helix_angle", 0.0) != 0.0:
+        raise ParameterError("helix_angle", v["helix_angle"], f"must be 0 for kind = {kind!r} "
+                             "(use kind = 'helical')" if kind == "spur" else "must be 0 for a bevel pair")
+    if kind == "helical" and v.get("helix_angle", 0.0) == 0.0:
+        raise ParameterError("helix_angle", 0.0, "must be non-zero for kind = 'helical'")
+    v = {**{f.name: (f.default, f.default) if f.per_gear else f.default for f in PAIR_FIELDS
+            if not f.required}, **v}
+    per_gear = [tuple(v[f.name]) for f in PER_GEAR]
+    if kind == "bevel":
+        if v.get("center_distance") is not None:
+            raise ParameterError("center_distance", v["center_distance"],
+                                 "not used by bevel pairs (the cone geometry fixes it)")
+        return BevelPair(tuple(v["teeth"]), v["module"], v["face_width"], v["pressure_angle"],
+                         v["shaft_angle"], *per_gear)
+    if v.get("shaft_angle", 90 * DEG) != 90 * DEG:
+        raise ParameterError("shaft_angle", v["shaft_angle"], "only for kind = 'bevel'")
+    return CylindricalPair.from_teeth(tuple(v["teeth"]), v["module"], v["face_width"],
+                                      v["pressure_angle"], v["helix_angle"], *per_gear,
+                                      v.get("center_distance"))
+
+
+def pair_values(pair) -> dict:
+    """The pair table of a CylindricalPair or BevelPair (the inverse of :func:`build_pair`)."""
+    names = [f.name for f in PER_GEAR]
+    if hasattr(pair, "outer_module"):  # a BevelPair
+        return {"kind": "bevel", "teeth": tuple(pair.teeth), "module": pair.outer_module,
+                "pressure_angle": pair.pressure_angle, "helix_angle": 0.0,
+                "face_width": pair.face_width, "center_distance": None,
+                "shaft_angle": pair.shaft_angle, **{n: tuple(getattr(pair, n)) for n in names}}
+    g1, g2 = pair.pinion, pair.gear
+    return {"kind": "helical" if g1.helix_angle else "spur", "teeth": (g1.teeth, g2.teeth),
+            "module": g1.normal_module, "pressure_angle": g1.normal_pressure_angle,
+            "helix_angle": g1.helix_angle, "face_width": pair.face_width,
+            "center_distance": pair.center_distance, "shaft_angle": 90 * DEG,
+            **{n: (getattr(g1, n), getattr(g2, n)) for n in names}}
