@@ -260,11 +260,6 @@ class Field:
         return value
 
 
-def field_map(fields) -> dict:
-    """``{name: Field}`` of a declaration tuple."""
-    return {f.name: f for f in fields}
-
-
 def check_fields(obj, fields) -> None:
     """Check every declared field of a parameter object (for ``__post_init__``)."""
     for f in fields:

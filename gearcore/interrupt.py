@@ -20,12 +20,6 @@ def requested() -> str | None:
     return _requested
 
 
-def clear() -> None:
-    """Forget a recorded signal (a caller that handled it)."""
-    global _requested
-    _requested = None
-
-
 @contextlib.contextmanager
 def handled():
     """Record SIGINT and SIGTERM instead of raising (main thread only; a no-op elsewhere)."""

@@ -13,10 +13,7 @@ import importlib
 
 def lazy_exports(package: str, where: dict):
     """``__getattr__`` and ``__dir__`` for ``package`` exporting ``{name: submodule}``."""
-    namespace = None
-
     def __getattr__(name):
-        nonlocal namespace
         if name not in where:
             raise AttributeError(f"module {package!r} has no attribute {name!r}")
         module = importlib.import_module(f"{package}.{where[name]}")

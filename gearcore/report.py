@@ -267,13 +267,6 @@ class ReportData:
     located: bool = False
 
     @property
-    def pass_text(self) -> str:
-        """What the marked passes are."""
-        if self.located:
-            return f"{self.tooth_text} starts to act (its stiffness change)"
-        return f"{self.tooth_text} enters the mesh"
-
-    @property
     def angle_text(self) -> str:
         """x label of the shaft-angle axes: where the angle origin is."""
         if self.located:

@@ -26,7 +26,7 @@ from .stiffness.model_fields import (ALIASES, PAIR_FIELDS, SLICES, TRANSVERSE_PR
                                      build_pair)
 
 FAULT_KINDS = (*FAULT_TYPES, "table")
-MM, DEG, GPA = 1e-3, math.pi / 180.0, 1e9
+DEG = math.pi / 180.0
 
 
 def _type_name(v) -> str:

@@ -141,12 +141,6 @@ class TorqueLaw:
             return np.asarray(self.curve_speed, float), np.asarray(self.curve_torque, float)
         return np.zeros(2), np.zeros(2)
 
-    def with_feed_forward(self, torque: float) -> "TorqueLaw":
-        """The same law with another constant / feed-forward torque."""
-        return TorqueLaw(self.kind, torque, self.speed, self.kp, self.ki, self.torque_limit,
-                         self.breakdown_slip, self.viscous, self.quadratic, self.curve_speed,
-                         self.curve_torque)
-
 
 ROTOR_INERTIA = Field("inertia", "kg.m2", "rotor inertia J", key="inertia_kg_m2", min=0.0, min_open=True)
 
@@ -407,10 +401,6 @@ class GearStage:
     def table(self):
         """Mesh stiffness over a revolution of the faulty gear, and the friction arms."""
         return self.stiffness.compute(self.points_per_mesh, smoothing_sigma=0.0)
-
-    @cached_property
-    def healthy_mean_stiffness(self) -> float:
-        return float(np.mean(self.table.healthy_stiffness))
 
     def damping_constant(self) -> float:
         """Constant mesh damping c_m in N.s/m (0 when stiffness-proportional)."""

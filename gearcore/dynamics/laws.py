@@ -29,11 +29,9 @@ LAW_POLYNOMIAL = 4      # T = p0 + p1 w + p2 w |w|  (brake + viscous + fan, seed
 LAW_RAMP = 5            # T = p0 + p1 t  (an outside torque linear in time: FMU port coupling)
 
 # the names of these codes are declared with the TorqueLaw parameters
-# (gearcore.dynamics.components.LAW_NAMES; tests/dynamics check both agree)
+# (gearcore.dynamics.components.LAW_NAMES; tests/test_declarations.py checks both agree)
 
-# mesh damping modes
-DAMP_CONSTANT = 0       # c
-DAMP_PROPORTIONAL = 1   # c = beta k(t)
+# mesh damping modes (kernel m_damp_mode): 0 constant c, 1 stiffness-proportional c = beta k(t)
 
 
 @nb.njit(**_JIT)
