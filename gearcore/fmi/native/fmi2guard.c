@@ -28,11 +28,12 @@
  * The shim never returns fmi2Fatal: an inner Fatal is reported as fmi2Error (the instance
  * is then dead), so a legal call sequence cannot end the host's simulation with Fatal.
  *
- * Plain C99 + POSIX (dlopen, pthread).  The FMI 2.0 types are declared below from the
+ * Plain C99 + POSIX (dlopen, pthread; RTLD_DEFAULT and __thread from GNU).  The FMI 2.0 types are declared below from the
  * standard (fmi2TypesPlatform.h / fmi2FunctionTypes.h), so no header is needed.  Built as a
  * setuptools Extension (setup.py) only to get it compiled at install time; it is never
  * imported by Python.
  */
+#define _GNU_SOURCE /* RTLD_DEFAULT */
 #define _POSIX_C_SOURCE 200809L
 #include <dlfcn.h>
 #include <math.h>
@@ -361,12 +362,58 @@ static Instance *live(fmi2Component c) {
     return i && i->magic == INSTANCE_MAGIC ? i : NULL;
 }
 
+/* ---- a lasting Python thread state for the host's threads -------------------------- */
+/*
+ * pythonfmu wraps every call in PyGILState_Ensure / PyGILState_Release.  On a thread Python
+ * did not create (libcosim's and ecos' worker pools, a C host) there is no thread state, so
+ * each call creates one and deletes it again: a PyThreadState allocation, a gettid and an
+ * mmap + munmap of its frame stack per fmi2 call (33 calls per communication step of
+ * two_stage_spur in libcosim, about half of its wall time).  Before forwarding, the shim
+ * therefore gives such a thread one thread state that lasts as long as the thread
+ * (PyGILState_Ensure, then PyEval_SaveThread to release the GIL again): pythonfmu's Ensure
+ * then only takes the GIL and its Release only drops it.  Threads that have a thread state
+ * already (a Python host's own threads) are left alone.  The state is not deleted when the
+ * thread ends (deleting needs the GIL, which a host holding it while it joins its pool
+ * would deadlock on): one small PyThreadState per host thread stays, cleared with the
+ * interpreter at exit.  The Python C API is looked up in the process (pythonfmu uses the same
+ * symbols), never linked: without it (no Python loaded yet) nothing happens.
+ */
+static struct {
+    int (*IsInitialized)(void);
+    void *(*GetThisThreadState)(void);
+    int (*Ensure)(void);
+    void *(*SaveThread)(void);
+    int ok;
+} py;
+static pthread_once_t py_once = PTHREAD_ONCE_INIT;
+static __thread int py_kept; /* this thread has a lasting thread state, or needs none */
+
+static void py_resolve(void) {
+    *(void **)&py.IsInitialized = dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    *(void **)&py.GetThisThreadState = dlsym(RTLD_DEFAULT, "PyGILState_GetThisThreadState");
+    *(void **)&py.Ensure = dlsym(RTLD_DEFAULT, "PyGILState_Ensure");
+    *(void **)&py.SaveThread = dlsym(RTLD_DEFAULT, "PyEval_SaveThread");
+    py.ok = py.IsInitialized && py.GetThisThreadState && py.Ensure && py.SaveThread &&
+            !getenv("GEARCOSIM_FMI_NO_THREAD_STATE");
+}
+
+static void keep_python_thread(void) {
+    if (py_kept) return;
+    pthread_once(&py_once, py_resolve);
+    if (!py.ok || !py.IsInitialized()) return; /* before pythonfmu started Python: next call */
+    py_kept = 1;
+    if (py.GetThisThreadState()) return; /* a Python thread, or one that has its state */
+    (void)py.Ensure();                    /* creates this thread's state and takes the GIL */
+    (void)py.SaveThread();                /* releases the GIL; the state stays (counter 1) */
+}
+
 /**
  * Check that `call` is allowed in the instance's state; log and refuse otherwise.
  * Returns the instance or NULL (then the caller returns fmi2Error).
  */
 static Instance *enter(fmi2Component c, const char *call, unsigned allowed) {
     Instance *i = live(c);
+    keep_python_thread();
     if (!i) { /* not ours, or freed already: nothing to log through */
         if (getenv("GEARCOSIM_FMI_TRACE")) fprintf(stderr, "fmi2guard: %s: %p is not a live instance\n", call, c);
         return NULL;
