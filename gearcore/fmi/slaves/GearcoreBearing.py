@@ -27,6 +27,7 @@ class GearcoreBearing(GearcoreSlave):
         Var("body.d", OUTPUT, "Real", 0.0, "N.s/m", "-d(f)/d(v) = c, for linear-implicit coupling"),
     ))
     FEEDTHROUGH = True
+    PARAMETER_OUTPUTS = ("body.c", "body.d")
 
     def build(self):
         require_packages(_MISSING)

@@ -30,6 +30,7 @@ class GearcoreShaft(GearcoreSlave):
         Var("flange_b.d", OUTPUT, "Real", 0.0, "N.m.s/rad", "-d(flange_b.tau)/d(flange_b.w) = c"),
     ))
     FEEDTHROUGH = True
+    PARAMETER_OUTPUTS = ("flange_a.c", "flange_a.d", "flange_b.c", "flange_b.d")
 
     def build(self):
         require_packages(_MISSING)

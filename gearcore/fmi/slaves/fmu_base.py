@@ -173,8 +173,11 @@ class GearcoreSlave(Fmi2Slave):
     def all_variables(cls) -> tuple:
         """The kind's variables and the ``failed`` status output every kind has."""
         return cls.VARIABLES + (FAILED,)
-    #: True for compliances: outputs follow the inputs at once (direct feedthrough).
+    #: True for compliances: outputs follow the inputs at once (direct feedthrough), and the
+    #: slave has no state of its own (a step changes no output).
     FEEDTHROUGH = False
+    #: Outputs of a feedthrough kind that depend on the parameters only (set at initialisation).
+    PARAMETER_OUTPUTS: tuple = ()
     author = "gearcosim"
     license = "MIT"
     from gearcore import __version__ as version  # the one version string
@@ -194,7 +197,6 @@ class GearcoreSlave(Fmi2Slave):
         self._dirty = True
         self._real_inputs = [(v.name, v.unit, v.min, v.max) for v in self.all_variables()
                              if v.causality == INPUT and v.type == "Real"]
-        self._bounded = {n for n, _, lo, hi in self._real_inputs if lo is not None or hi is not None}
         for v in self.all_variables():
             self.values[v.name] = v.start
             causality = {PARAMETER: Fmi2Causality.parameter, INPUT: Fmi2Causality.input,
@@ -210,15 +212,27 @@ class GearcoreSlave(Fmi2Slave):
                 kw["initial"] = Fmi2Initial.calculated
             self.register_variable(_TYPES[v.type](v.name, **kw), nested=False)
         self._real_names = {vr: var.name for vr, var in self.vars.items() if isinstance(var, Real)}
-        # inputs only: parameters go through the generic setter (locked after initialisation)
-        self._settable = {v.name for v in self.VARIABLES if v.causality == INPUT and v.type == "Real"}
+        # inputs only: parameters go through the generic setter (locked after initialisation).
+        # Per value reference: the name and the range a value must lie in to need no check at
+        # the next step (finite, within the declared min and max): one chained comparison
+        # is False for nan, +-inf and a value out of range alike.
+        big = sys.float_info.max
+        declared = {v.name: v for v in self.VARIABLES}
+        self._settable = {vr: (v.name, -big if v.min is None else v.min, big if v.max is None else v.max)
+                          for vr, v in ((vr, declared.get(var.name)) for vr, var in self.vars.items())
+                          if v is not None and v.causality == INPUT and v.type == "Real"}
+        # feedthrough outputs that follow the inputs (the others, a compliance's c and d,
+        # depend on the parameters only and are written at initialisation)
+        fixed = set(self.PARAMETER_OUTPUTS)
+        self._fed = frozenset(vr for vr, var in self.vars.items()
+                              if var.causality == Fmi2Causality.output and var.name not in fixed)
 
     # --- variables ---------------------------------------------------------------------
     def _getter(self, var: Var):
         name = var.name
         if name == "failed":
             return lambda: bool(self._failure)
-        if var.causality == OUTPUT and self.FEEDTHROUGH:
+        if var.causality == OUTPUT and self.FEEDTHROUGH and name not in self.PARAMETER_OUTPUTS:
             def get_value():
                 if self._dirty and self._initialized and not self._failure:
                     self._refresh()
@@ -243,7 +257,9 @@ class GearcoreSlave(Fmi2Slave):
     # Fast paths for the calls a master makes every step: pythonfmu's generic versions go
     # through a lambda and a type check per variable.
     def get_real(self, vrs):
-        if self.FEEDTHROUGH and self._dirty and self._initialized and not self._failure:
+        # a compliance's outputs are computed when one that follows the inputs is read
+        if self._dirty and self.FEEDTHROUGH and self._initialized and not self._failure \
+                and not self._fed.isdisjoint(vrs):
             self._refresh()
         names, values = self._real_names, self.values
         try:
@@ -252,14 +268,15 @@ class GearcoreSlave(Fmi2Slave):
             return super().get_real(vrs)  # raises pythonfmu's TypeError for a non-Real
 
     def set_real(self, vrs, reals):
-        names, values = self._real_names, self.values
+        settable, values = self._settable, self.values
         for vr, x in zip(vrs, reals):
-            name = names.get(vr)
-            if name is None or name not in self._settable:
+            entry = settable.get(vr)
+            if entry is None:  # a parameter, an output, an unknown reference
                 self._unchecked = True
                 return super().set_real(vrs, reals)  # the generic checks and messages
+            name, lo, hi = entry
             values[name] = x
-            if name in self._bounded or not math.isfinite(x):
+            if not lo <= x <= hi:  # nan, +-inf or out of range
                 self._unchecked = True  # checked at the next step, refused with its name
         self._dirty = True
 
@@ -304,9 +321,7 @@ class GearcoreSlave(Fmi2Slave):
             if not (math.isfinite(step_size) and step_size > 0):
                 raise StepRefused(f"communication step = {step_size!r}: must be a finite number > 0 s")
             self.step(current_time, step_size)
-            if self.FEEDTHROUGH:
-                self._dirty = True  # outputs follow the inputs; computed when read
-            else:
+            if not self.FEEDTHROUGH:  # a compliance's outputs follow its inputs: computed when read
                 self.update_outputs()
         except StepRefused as exc:
             self.log(self._message(exc) + " (step refused; the instance is unchanged)", Fmi2Status.error)
