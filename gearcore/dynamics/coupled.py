@@ -128,12 +128,14 @@ class CoupledModel:
 
     def coupling_force(self, i: int) -> float:
         """Force (torque) the outside puts on DOF ``i`` now: compliance plus explicit, N (N.m)."""
+        # Python floats (the same IEEE operations in the same order as with numpy scalars, at
+        # a fraction of their cost: called for every rotation at every FMU step)
         kr = self.kernel
-        a = kr.spr_anchor[i]
-        s = self.time - a[0]
-        dx = self.y[i] - (a[1] + s * (a[2] + s * a[3]))
-        dv = self.y[self.n + i] - (a[2] + 2.0 * s * a[3])
-        return float(-(kr.spr_k[i] * dx + kr.spr_c[i] * dv) + kr.s_par[self.law_sources + i, 0])
+        t_ref, a0, a1, a2 = kr.spr_anchor[i].tolist()
+        s = self.time - t_ref
+        dx = self.y.item(i) - (a0 + s * (a1 + s * a2))
+        dv = self.y.item(self.n + i) - (a1 + 2.0 * s * a2)
+        return -(kr.spr_k.item(i) * dx + kr.spr_c.item(i) * dv) + kr.s_par.item(self.law_sources + i, 0)
 
     def snapshot(self) -> list:
         """The whole internal state as plain numbers (for FMU get/set state)."""

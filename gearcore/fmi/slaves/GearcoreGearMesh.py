@@ -274,15 +274,15 @@ class GearcoreGearMesh(GearcoreSlave):
         v = self.values
         m = self.model
         n = m.n
-        q, w, a = m.q.tolist(), m.v.tolist(), m.acceleration.tolist()
+        y, a = m.y.tolist(), m.acceleration.tolist()  # y: positions, then velocities
         sens = m.sensor
-        sq, sw, sa = sens.y[0, :n].tolist(), sens.y[0, n:2 * n].tolist(), sens.acc[0].tolist()
+        sy, sa = sens.y[0].tolist(), sens.acc[0].tolist()
         for i, (nq, nv, na, nt, nwm, nam) in enumerate(self._out_names):
             if nt is not None:  # a rotation: raw values couple, measured ones are for sampling
-                v[nq], v[nv], v[na], v[nt] = q[i], w[i], a[i], m.coupling_force(i)
-                v[nwm], v[nam] = sw[i], sa[i]
+                v[nq], v[nv], v[na], v[nt] = y[i], y[n + i], a[i], m.coupling_force(i)
+                v[nwm], v[nam] = sy[n + i], sa[i]
             else:
-                v[nq], v[nv], v[na] = sq[i], sw[i], sa[i]
+                v[nq], v[nv], v[na] = sy[i], sy[n + i], sa[i]
         v["pinion.t"] = v["gear.t"] = m.time
         lam, force, stiff, lam_d, lam_dd = sens.mesh[0, 0].tolist()
         v["dte"], v["force"], v["stiffness"] = lam, force, stiff
