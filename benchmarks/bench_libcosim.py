@@ -8,12 +8,14 @@ second of libcosim, of our Jacobi master (``gearcore.fmi.master.CoSimulation``) 
 reference engine, and their ratios.  libcosim records every mesh's ``dte`` with a time-series
 observer, as ``masters_table.py`` does.
 
-Run: ``python benchmarks/bench_libcosim.py [--duration 0.2] [--skip-master]``.
+Run: ``python benchmarks/bench_libcosim.py [--duration 1] [--skip-master]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 import tempfile
 import time
 import warnings
@@ -32,8 +34,8 @@ STEP_NS = 39062.5  # 1/25600 s; libcosim's clock is whole nanoseconds
 
 
 def libcosim_run(ssp: Path, meshes, duration: float, dte_vr: int):
-    """Wall time of ``duration`` s of libcosim (after instantiation and a 10-step warm-up),
-    and the recorded DTE of each mesh."""
+    """Wall and process CPU time of ``duration`` s of libcosim (after instantiation and a
+    10-step warm-up), and the recorded DTE of each mesh."""
     from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
@@ -49,22 +51,22 @@ def libcosim_run(ssp: Path, meshes, duration: float, dte_vr: int):
     for m in meshes:
         series.start_time_series(idx[m], dte_vr, CosimVariableType.REAL)
     ex.step(10)  # initialisation and first steps (numba's cache load, first calls)
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     ex.step(n)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     out = {}
     for m in meshes:
         _, _, values = series.time_series_real_samples(idx[m], dte_vr, from_step=0, sample_count=n + 15)
         out[m] = np.asarray(values, dtype=float)
     del ex
-    return wall, out
+    return wall, cpu, out
 
 
 def main() -> None:
     import fmpy
 
     parser = argparse.ArgumentParser()
-    parser.add_argument("--duration", type=float, default=0.2, help="simulated seconds per engine")
+    parser.add_argument("--duration", type=float, default=1.0, help="simulated seconds per engine")
     parser.add_argument("--skip-master", action="store_true", help="do not run our master")
     args = parser.parse_args()
     d = args.duration
@@ -85,8 +87,8 @@ def main() -> None:
     model.simulate(d)
     ref = (time.perf_counter() - t0) / d
 
-    lc, dte = libcosim_run(ssp, list(system.stages), d, dte_vr)
-    lc /= d
+    lc, lc_cpu, dte = libcosim_run(ssp, list(system.stages), d, dte_vr)
+    lc, lc_cpu = lc / d, lc_cpu / d
 
     ours = float("nan")
     if not args.skip_master:
@@ -97,13 +99,18 @@ def main() -> None:
         ours = (time.perf_counter() - t0) / d
 
     print(f"two_stage_spur healthy, {d:g} s simulated at 1/25600 s, {len(system.components)} FMUs")
-    print(f"  libcosim          {lc:7.2f} s per simulated s (target 10)")
+    print(f"  libcosim          {lc:7.2f} s per simulated s (target 10; CPU time {lc_cpu:.2f} s)")
     print(f"  our master        {ours:7.2f} s per simulated s (target 4)")
     print(f"  reference engine  {ref:7.3f} s per simulated s")
     print(f"  libcosim / reference = {lc / ref:.1f}, our master / reference = {ours / ref:.1f}, "
           f"libcosim / our master = {lc / ours:.2f}")
     print("  libcosim DTE recorded: " + ", ".join(f"{m} {x.size} samples, finite {bool(np.all(np.isfinite(x)))}"
                                                   for m, x in dte.items()))
+    sys.stdout.flush()
+    # A process that ran both libcosim and FMPy instances can abort in the interpreter's
+    # teardown (glibc "corrupted double-linked list", seen before this benchmark existed):
+    # the figures are out, so leave without the teardown.
+    os._exit(0)
 
 
 if __name__ == "__main__":
