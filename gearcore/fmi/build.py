@@ -3,7 +3,8 @@
 The slave scripts ship inside the package (``gearcore/fmi/slaves/Gearcore<Kind>.py``, unique
 module and class names so that several kinds load in one process, and ``fmu_base.py``), so an
 installed wheel builds FMUs from any folder.  The FMU bundles the script, ``fmu_base.py``, the
-``gearcore`` modules the slave imports (traced, so no CLI, plotting, master or builder) and
+``gearcore`` modules the slaves import (traced over every kind, so no CLI, plotting, master or
+builder, and FMUs of one build loaded into one process share one complete copy) and
 pythonfmu's own Python files in ``resources/`` (so it needs only Python with numpy, scipy and
 numba), pythonfmu's binaries, and ``documentation/`` (index.html generated from the declared
 variables, with ``fmus/<Kind>/README.md`` of a checkout, and externalDependencies.txt).
@@ -117,9 +118,18 @@ def guard_binary() -> Path:
     return Path(spec.origin)
 
 
+def _bundled_gearcore() -> list:
+    """The gearcore modules any slave imports: the union over every kind, so FMUs of one build
+    loaded into one process (where the first one's gearcore serves them all) find every module
+    they need, and share one cached copy and one numba cache (fmu_base._stable_gearcore)."""
+    from ..choices import KINDS
+
+    return sorted({f for k in KINDS for f in _gearcore_files(k)})
+
+
 def _sources(kind: str) -> list:
     files = [SLAVES / f"Gearcore{kind}.py", SLAVES / "fmu_base.py"]
-    return files + _gearcore_files(kind)
+    return files + _bundled_gearcore()
 
 
 def source_hash(kind: str) -> str:
@@ -248,7 +258,7 @@ def build_fmu(kind: str, out_dir, force: bool = False) -> tuple:
     entries[f"resources/Gearcore{kind}.py"] = (SLAVES / f"Gearcore{kind}.py").read_bytes()
     entries["resources/fmu_base.py"] = (SLAVES / "fmu_base.py").read_bytes()
     entries["resources/slavemodule.txt"] = f"Gearcore{kind}".encode()
-    for f in _gearcore_files(kind):  # only what the slave imports
+    for f in _bundled_gearcore():  # only what the slaves import
         entries[f"resources/gearcore/{f.relative_to(PACKAGE).as_posix()}"] = f.read_bytes()
     here = Path(pythonfmu.__file__).parent
     for f in sorted(here.glob("*.py")):

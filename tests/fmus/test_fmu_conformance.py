@@ -114,3 +114,19 @@ def test_start_values_lie_within_the_declared_ranges(fmu_paths, kind):
         x = float(v.start)
         assert v.min is None or x >= float(v.min), (v.name, x, v.min)
         assert v.max is None or x <= float(v.max), (v.name, x, v.max)
+
+
+def test_fmus_bundle_one_gearcore_without_the_application_layer(fmu_paths):
+    """Every FMU of a build carries the same gearcore modules (the union of what the slaves
+    import), so FMUs loaded into one process in any order find every module they need; and
+    none carries the CLI, plotting, report, master or builder."""
+    bundles = {}
+    for kind in KINDS:
+        with zipfile.ZipFile(fmu_paths[kind]) as zf:
+            bundles[kind] = {n for n in zf.namelist() if n.startswith("resources/gearcore/")}
+    first = bundles[KINDS[0]]
+    assert all(b == first for b in bundles.values())
+    for module in ("cli.py", "plotting.py", "report.py", "fmi/master.py", "fmi/build.py", "fmi/ssp.py"):
+        assert f"resources/gearcore/{module}" not in first
+    for module in ("stiffness/model_fields.py", "dynamics/coupled.py", "fields.py"):
+        assert f"resources/gearcore/{module}" in first
