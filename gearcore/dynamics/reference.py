@@ -23,12 +23,14 @@ from .result import SimulationResult
 from .system import System
 
 MAX_MESH_DOFS = 8
-#: Largest RK4 step, s, of both engines.  It keeps h w_max below about 0.35 for the mesh and
-#: bearing modes of the seed systems (w up to ~1e5 rad/s), and gives 12 sub-steps per sample
-#: at 25.6 kHz.  Not 4 us: 1/256000 s (10 per sample) lies 0.02 % off 508 stage-2 mesh
-#: periods of seed 004, and the RK4 errors at the stiffness table's nodes then beat with the
-#: step grid into GMF2 +/- 14 Hz sidebands as large as the chipped tooth's (docs/architecture.md).
-MAX_RK4_STEP = 3.3e-6
+#: Largest RK4 step, s, of both engines: 24 sub-steps per sample at 25.6 kHz.  A fixed step
+#: beats with the stiffness table's nodes (the RK4 error depends on where a node falls in the
+#: step) into spurious sidebands; measured on seed 004 against 0.55 us (docs/architecture.md,
+#: "RK4 step"): at 3.3 us the chipped GMF2 +/- 14 Hz sidebands read 6.1 dB high and a 2 x GMF1
+#: -/+ 48 Hz line appears 49 dB below its mesh line in the healthy gearbox; at 1.65 us the
+#: chipped sidebands are within 0.22 dB and the healthy spurious lines 100 dB down.  Not
+#: 1.1 us (36 per sample): it beats with stage 1 (chipped 2 x GMF1 sidebands 8 dB off).
+MAX_RK4_STEP = 1.65e-6
 _CURVE_PAD = 64
 
 

@@ -2,7 +2,7 @@
 
 The mesh is never cut between FMUs (docs/architecture.md, "Coupling"): this FMU owns the rotations of pinion
 and gear, the translations of its DOF variant and the mesh force, and integrates them
-inside do_step with RK4 sub-steps of at most 3.3 us (gearcore.dynamics.coupled.StageModel).
+inside do_step with RK4 sub-steps of at most 1.65 us (gearcore.dynamics.coupled.StageModel).
 The shafts and bearings around it provide torques / forces and, optionally, their
 stiffness and damping for linear-implicit coupling.
 """
