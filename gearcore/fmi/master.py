@@ -543,15 +543,19 @@ class CoSimulation:
             progress=None, sink=None) -> SimulationResult:
         """Co-simulate ``duration`` s with communication step 1 / (sample_rate steps_per_sample).
 
-        ``steps_per_sample`` defaults to 1, or 2 when a mesh loses all contact somewhere (a
-        broken tooth with a contact ratio below 2): the re-engagement impact needs the
-        1/51200 s step to stay within 2 % of the reference engine (README step table).
+        ``steps_per_sample`` defaults to :data:`STEPS_PER_SAMPLE` (2: a 1/51200 s step at
+        25.6 kHz).  At one step per sample the shafts' far-end extrapolation (O(h^3)) is off
+        at the highest lines a body passes on, h w up to 2 at 5-8 kHz: the stage-1 mesh
+        harmonics 4-6 reach seed 004's stage-2 pinion 0.8-2.9 dB off and its healthy ER 0.87
+        dB off; at two they are within 0.4 dB and ER within 0.1 dB (issue 10).  A mesh that
+        loses all contact (a broken tooth, contact ratio below 2) needs 2 as well, to stay
+        within 2 % of the reference engine (README step table; :func:`default_steps_per_sample`).
         ``sink``: streaming, as :meth:`gearcore.dynamics.reference.ReferenceModel.simulate`
         (chunks of 0.1 s of samples; the result returned then holds none).
         """
         require(isinstance(duration, (int, float)) and duration > 0, "duration", duration, "must be > 0 s")
         if steps_per_sample is None:
-            steps_per_sample = default_steps_per_sample(self.system)
+            steps_per_sample = max(STEPS_PER_SAMPLE, default_steps_per_sample(self.system))
         require(isinstance(steps_per_sample, int) and steps_per_sample >= 1, "steps_per_sample",
                 steps_per_sample, "must be an integer >= 1")
         h = 1.0 / (sample_rate * steps_per_sample)
@@ -609,7 +613,14 @@ class CoSimulation:
                                 bool(message), message)
 
 
+#: Communication steps per output sample of our master by default (see :meth:`CoSimulation.run`).
+STEPS_PER_SAMPLE = 2
+
+
 def default_steps_per_sample(system: System) -> int:
-    """1, or 2 when a mesh loses all contact somewhere (the re-engagement impact)."""
+    """The fewest communication steps per sample for 2 % of the DTE's dynamic part: 1, or 2
+    when a mesh loses all contact somewhere (the re-engagement impact).  The third-party
+    masters' comparison (benchmarks/masters_table.py) runs at this step; our master's
+    default is at least :data:`STEPS_PER_SAMPLE`."""
     loses_contact = any(np.any(st.table.stiffness <= 0.0) for st in system.stages.values())
     return 2 if loses_contact else 1
