@@ -4,6 +4,12 @@ For each mesh: the amplitudes at the mesh harmonics and their sidebands at +/- k
 the shaft frequency of the gear of interest (the faulty gear when there is one), the
 low-frequency shaft harmonics, and the gear condition indicators of the time-synchronous
 average on that shaft (:mod:`gearcore.signals`).
+
+Sidebands are printed against a floor (docs/architecture.md, "Noise floor of the printed
+table"): a sideband weaker than :data:`NUMERICAL_FLOOR_DB` below its mesh line, or than the
+mesh line's own Hann-window leakage at that offset (+6 dB), is no converged physics (a
+healthy gear has no line there) and prints as ``< floor``; so do SLF and SER when they are
+below what sidebands at that floor would give.
 """
 
 from __future__ import annotations
@@ -13,7 +19,34 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import ParameterError
-from .signals import amplitude_spectrum, condition_indicators, mesh_sideband_table, peak_near
+from .signals import (amplitude_spectrum, condition_indicators_from_tsa, mesh_sideband_table,
+                      order_amplitudes, peak_near, time_synchronous_average)
+
+#: Level, dB re the mesh line, below which a sideband is not converged physics.  Measured on
+#: seed 004 (two_stage_spur, 1 s, docs/architecture.md): with the 1.65 us RK4 step every
+#: sideband printed above -60 dB moves by at most 0.22 dB when the step goes to 0.55 us and
+#: agrees between both engines within 0.05 dB; the healthy gearbox has none above -60 dB
+#: (its first sidebands, -73 dB at 1 s and -108 dB at 3 s, are window leakage and
+#: start-up residue; they move by up to 12 dB between engines and steps).
+NUMERICAL_FLOOR_DB = -60.0
+#: SER's sideband orders per side (the condition_indicators default).
+_SER_ORDERS = 6
+
+
+def hann_leakage_dB(offset_Hz: float, resolution_Hz: float) -> float:
+    """Sidelobe envelope of the Hann window at ``offset_Hz`` from a line, dB re the line:
+    ``1 / (pi d (d^2 - 1))`` at ``d = offset / resolution`` bins (0 dB within 1.5 bins)."""
+    d = abs(offset_Hz) / resolution_Hz
+    if d <= 1.5:
+        return 0.0
+    return float(20.0 * np.log10(1.0 / (np.pi * d * (d * d - 1.0))))
+
+
+def sideband_floor_dB(offset_Hz: float, resolution_Hz: float) -> float:
+    """Floor of a sideband ``offset_Hz`` from its mesh line, dB re that line: the numerical
+    floor, or the line's own window leakage there plus 6 dB (a reading at most twice the
+    leakage), whichever is higher."""
+    return max(NUMERICAL_FLOOR_DB, hann_leakage_dB(offset_Hz, resolution_Hz) + 6.0)
 
 
 @dataclass(frozen=True)
@@ -36,6 +69,11 @@ class MeshSignature:
         (frequency Hz, amplitude) at 1, 2, 3 x the shaft frequency.
     indicators : dict
         RMS, crest factor, kurtosis, FM0, FM4, M6A, M8A, NA4, ER, SLF, SER.
+    resolution_Hz : float
+        Bin spacing of the spectrum the lines were read from (for the sideband floor).
+    indicator_floors : dict
+        Indicator -> the value below which it is no converged physics (SLF, SER: the value
+        sidebands at :data:`NUMERICAL_FLOOR_DB` would give).
     """
 
     mesh: str
@@ -46,6 +84,40 @@ class MeshSignature:
     sidebands: list
     shaft_harmonics: list
     indicators: dict
+    resolution_Hz: float = 0.0
+    indicator_floors: dict = field(default_factory=dict)
+
+    def floor_dB(self, order: int) -> float:
+        """Floor of the sidebands of order ``order``, dB re their mesh line (0 for the line)."""
+        if order == 0 or not self.resolution_Hz > 0:
+            return -np.inf
+        return sideband_floor_dB(order * self.shaft_frequency_Hz, self.resolution_Hz)
+
+    def resolved(self, harmonic: int, order: int) -> bool:
+        """Whether the line k f_m + n f_shaft stands above its floor (mesh lines always do)."""
+        if order == 0:
+            return True
+        line, carrier = self.line(harmonic, order), self.line(harmonic, 0)
+        if not (line > 0 and carrier > 0):
+            return False
+        return 20.0 * np.log10(line / carrier) >= self.floor_dB(order)
+
+    def indicator_resolved(self, key: str) -> bool:
+        """Whether an indicator stands above its floor (those without one always do)."""
+        floor = self.indicator_floors.get(key)
+        return floor is None or self.indicators.get(key, np.nan) >= floor
+
+    def line_text(self, harmonic: int, order: int, fmt: str = ".4g") -> str:
+        """The line's amplitude, or ``< floor`` with the floor in dB re the mesh line."""
+        if self.resolved(harmonic, order):
+            return format(self.line(harmonic, order), fmt)
+        return f"< {self.floor_dB(order):.0f} dB"
+
+    def indicator_text(self, key: str, fmt: str = ".4g") -> str:
+        """The indicator's value, or ``< floor`` for SLF and SER below their floor."""
+        if self.indicator_resolved(key):
+            return format(self.indicators.get(key, float("nan")), fmt)
+        return f"< {self.indicator_floors[key]:.2g}"
 
     def line(self, harmonic: int, order: int) -> float:
         """Amplitude of the line k f_m + n f_shaft (0 if not in the table)."""
@@ -59,11 +131,14 @@ class MeshSignature:
         return sum(self.line(harmonic, n) + self.line(harmonic, -n) for n in range(1, orders + 1))
 
     def as_dict(self) -> dict:
+        rows = [{**r.as_dict(), "floor_dB": None if r.order == 0 else self.floor_dB(r.order),
+                 "below_floor": not self.resolved(r.harmonic, r.order)} for r in self.sidebands]
         return {"mesh": self.mesh, "mesh_frequency_Hz": self.mesh_frequency_Hz, "shaft": self.shaft,
                 "shaft_frequency_Hz": self.shaft_frequency_Hz, "teeth": self.teeth,
-                "sidebands": [r.as_dict() for r in self.sidebands],
+                "sidebands": rows,
                 "shaft_harmonics": [{"frequency_Hz": f, "amplitude": a} for f, a in self.shaft_harmonics],
-                "indicators": self.indicators}
+                "indicators": self.indicators, "indicator_floors": self.indicator_floors,
+                "indicators_below_floor": [k for k in self.indicator_floors if not self.indicator_resolved(k)]}
 
 
 @dataclass(frozen=True)
@@ -106,12 +181,16 @@ class SignalSignature:
                          f"{m.shaft} shaft {m.shaft_frequency_Hz:.4f} Hz")
             lines.append(f"{'k':>3} {'n':>4} {'nominal_Hz':>12} {'found_Hz':>12} {'amplitude':>12} {'dB_re_k':>8}")
             for r in m.sidebands:
-                lvl = "n/a" if r.level_dB is None else f"{r.level_dB:8.2f}"
+                if m.resolved(r.harmonic, r.order):
+                    lvl = "n/a" if r.level_dB is None else f"{r.level_dB:8.2f}"
+                    amp = f"{r.amplitude:>12.4g}"
+                else:  # below the floor: no converged line (docs/architecture.md)
+                    lvl, amp = f"< {m.floor_dB(r.order):.0f}", f"{'-':>12}"
                 lines.append(f"{r.harmonic:>3d} {r.order:>+4d} {r.nominal_Hz:>12.3f} "
-                             f"{r.frequency_Hz:>12.3f} {r.amplitude:>12.4g} {lvl:>8}")
+                             f"{r.frequency_Hz:>12.3f} {amp} {lvl:>8}")
             lines.append("shaft harmonics: " + ", ".join(f"{f:.3f} Hz: {a:.4g}" for f, a in m.shaft_harmonics))
             lines.append("indicators (TSA on the " + m.shaft + " shaft): " + ", ".join(
-                f"{k} {v:.4g}" for k, v in m.indicators.items()))
+                f"{k} {m.indicator_text(k)}" for k in m.indicators))
         return "\n".join(lines)
 
 
@@ -152,12 +231,19 @@ def signature(x, fs: float, meshes: dict, signal: str = "signal", harmonics: int
         tol = min(0.25 * fr, 1.0 * spec.resolution_Hz)
         rows = mesh_sideband_table(spec, fm, fr, harmonics=harmonics, orders=orders, tol_Hz=tol)
         sh = [peak_near(spec, k * fr, tol) for k in (1, 2, 3)]
-        ind = {}
+        ind, floors = {}, {}
         revs = int(np.floor(x.size / fs * fr))
         if revs >= 1:
-            ind = condition_indicators(x, fs, fr, teeth).as_dict()
+            tsa = time_synchronous_average(x, fs, fr)
+            ind = condition_indicators_from_tsa(tsa, teeth, ser_orders=_SER_ORDERS).as_dict()
+            # SLF and SER are sums of TSA sidebands: below what sidebands at the floor give,
+            # they are no converged physics either
+            a, sigma = order_amplitudes(tsa), float(np.std(tsa.average))
+            ratio = 10.0 ** (NUMERICAL_FLOOR_DB / 20.0)
+            if teeth < a.size and sigma > 0:
+                floors = {"slf": 2.0 * ratio * float(a[teeth]) / sigma, "ser": 2.0 * _SER_ORDERS * ratio}
         out.append(MeshSignature(name, fm, shaft, fr, teeth, rows, [(float(f), float(a)) for f, a in sh],
-                                 {k: float(v) for k, v in ind.items()}))
+                                 {k: float(v) for k, v in ind.items()}, float(spec.resolution_Hz), floors))
     return SignalSignature(signal, fs, x.size / fs, float(np.sqrt(np.mean((x - x.mean()) ** 2))), out)
 
 

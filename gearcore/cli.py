@@ -61,8 +61,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="reference: the monolithic compiled engine; fmi: co-simulation of the "
                         "system's FMUs (built first when missing or stale)")
     r.add_argument("--steps-per-sample", type=_positive_int, default=None, metavar="N",
-                   help="fmi engine: communication steps per output sample (default 1; 2 when "
-                        "a mesh loses all contact, e.g. a broken tooth)")
+                   help="fmi engine: communication steps per output sample (default 2: a 1/51200 s "
+                        "step at 25.6 kHz, for spectra and indicators within 0.5 dB of the "
+                        "reference engine)")
     r.add_argument("--duration", type=float, metavar="S", help="simulated time, s")
     r.add_argument("--sample-rate", type=float, metavar="HZ", help="output rate (default 25600)")
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -371,12 +372,14 @@ def _signature_table(sigs: dict) -> str:
                 label = f"{m.mesh} {k} x GMF {n_:+d} x {m.shaft} shaft"
                 if n_ == 0:
                     label = f"{m.mesh} {k} x GMF ({k * m.mesh_frequency_Hz:.2f} Hz)"
-                vals = [s.mesh(m.mesh).line(k, n_) for s in sigs.values()]
-                lines.append(f"{label:44s}" + "".join(f"{v:14.4g}" for v in vals))
+                vals = [s.mesh(m.mesh).line_text(k, n_) for s in sigs.values()]
+                lines.append(f"{label:44s}" + "".join(f"{v:>14s}" for v in vals))
     for key in ("rms", "crest_factor", "kurtosis", "fm0", "fm4", "m6a", "na4", "er", "ser"):
         m = first.meshes[-1].mesh
-        vals = [s.mesh(m).indicators.get(key, float("nan")) for s in sigs.values()]
-        lines.append(f"{m + ' ' + key:44s}" + "".join(f"{v:14.4g}" for v in vals))
+        vals = [s.mesh(m).indicator_text(key) for s in sigs.values()]
+        lines.append(f"{m + ' ' + key:44s}" + "".join(f"{v:>14s}" for v in vals))
+    lines.append("(< N dB: a sideband below its floor, N dB under its mesh line; < x: SER below what "
+                 "sidebands at the floor give; see README, \"The demo's table\")")
     return "\n".join(lines)
 
 
