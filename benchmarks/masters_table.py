@@ -4,7 +4,10 @@ For each system and scenario, the exported SSP runs in ecos (ecospy) and libcosi
 with their fixed-step algorithm for the system's whole duration, at 1/25600 s (libcosim: 39063
 ns, its nanosecond clock's nearest; 2 steps per sample where a mesh loses contact, as our master
 picks); prints, per mesh, the RMS difference of the DTE over the reference engine's standard
-deviation after the settling time, and the mesh line's difference in dB.  ``--steps`` also
+deviation after the settling time, the mesh line's difference in dB and, on a stage carrying a
+fault, the largest difference of its first sidebands (mesh line -/+ the faulty gear's
+rotation frequency, :func:`gearcore.signals.mesh_sideband_table`), all of the DTE.  Issue 10's
+bounds: 2 % and 0.5 dB.  ``--steps`` also
 probes the largest stable communication step of each master on every system
 (0.1 s runs at 1/25600, 1/12800, 1/6400, 1/3200 s; stable = finishes with a DTE within 3x the
 reference's range).
@@ -31,7 +34,9 @@ from gearcore.dynamics.reference import ReferenceModel
 from gearcore.fmi.build import DEFAULT_FMU_DIR, build_all
 from gearcore.fmi.master import default_steps_per_sample
 from gearcore.fmi.ssp import export_ssp
-from gearcore.signals import amplitude_spectrum, peak_near
+from gearcore.errors import InputError
+from gearcore.scenario import mesh_kinematics
+from gearcore.signals import amplitude_spectrum, mesh_sideband_table
 
 ROOT = Path(__file__).resolve().parents[1] / "system_models"
 SYSTEMS = ("two_stage_spur", "helical_spall", "helical_breakage", "bevel_crack")
@@ -92,21 +97,51 @@ def run_libcosim(ssp, meshes, duration, h, gearmesh_md):
     return out, 1e9 / step_ns
 
 
+def line_differences(a, b, fs, mesh_Hz, shaft_Hz=None):
+    """dB differences of ``b`` against ``a`` at the mesh line and, with ``shaft_Hz``, its first
+    sidebands (mesh line -/+ shaft_Hz), read by :func:`gearcore.signals.mesh_sideband_table`
+    within one bin; returns (mesh line dB, {order: dB}) or raises InputError when the record
+    cannot resolve the sidebands."""
+    sa, sb = amplitude_spectrum(a, fs), amplitude_spectrum(b, fs)
+    orders = 0 if shaft_Hz is None else 1
+    fr = mesh_Hz if shaft_Hz is None else shaft_Hz
+    ra, rb = (mesh_sideband_table(s, mesh_Hz, fr, harmonics=1, orders=orders, tol_Hz=s.resolution_Hz)
+              for s in (sa, sb))
+    db = {x.order: 20 * np.log10(y.amplitude / x.amplitude) for x, y in zip(ra, rb)}
+    return db.pop(0), db
+
+
+def faulty_shaft_Hz(kin_stage: dict):
+    """Rotation frequency of the gear carrying a fault in a stage (mesh_kinematics entry), or None."""
+    faults = " ".join(kin_stage["faults"])
+    if not faults:
+        return None
+    return kin_stage["gear_shaft_Hz"] if (" gear tooth" in faults and " pinion tooth" not in faults) \
+        else kin_stage["pinion_shaft_Hz"]
+
+
 def compare(system, kin, got, fs, duration, settle):
     ref = ReferenceModel(system).simulate(duration, fs, sensor_cutoff=0.3 * 25600.0)
+    lines = mesh_kinematics(kin)
     rows = []
     for m, x in got.items():
         a = ref[f"{m}.dte_m"]
         n = min(a.size, x.size)
         k0 = int(settle * fs)
         if n <= k0 + 16 or not np.all(np.isfinite(x[:n])):
-            rows.append((m, float("nan"), float("nan"), n / fs))
+            rows.append((m, float("nan"), float("nan"), "n/a", n / fs))
             continue
         err = np.sqrt(np.mean((a[k0:n] - x[k0:n]) ** 2)) / np.std(a[k0:n])
-        fm = system.stages[m].teeth[0] * kin.operating_speed[kin.index[f"{m}.pinion.phi"]] / (2 * np.pi)
-        sa, sb = amplitude_spectrum(a[k0:n], fs), amplitude_spectrum(x[k0:n], fs)
-        db = 20 * np.log10(peak_near(sb, fm, sb.resolution_Hz)[1] / peak_near(sa, fm, sa.resolution_Hz)[1])
-        rows.append((m, err, db, n / fs))
+        fm, fr = lines[m]["mesh_frequency_Hz"], faulty_shaft_Hz(lines[m])
+        db, _ = line_differences(a[k0:n], x[k0:n], fs, fm)
+        side = "-"
+        if fr is not None:
+            try:
+                _, sides = line_differences(a[k0:n], x[k0:n], fs, fm, fr)
+                side = " / ".join(f"{sides[o]:+.3f}" for o in sorted(sides)) + f" (+/- {fr:.3g} Hz)"
+            except InputError:  # the record cannot resolve this shaft's sidebands
+                side = f"n/a (f_r {fr:.3g} Hz)"
+        rows.append((m, err, db, side, n / fs))
     return rows
 
 
@@ -122,8 +157,8 @@ def main() -> None:
     build_all(DEFAULT_FMU_DIR)
     md = fmpy.read_model_description(str(DEFAULT_FMU_DIR / "GearcoreGearMesh.fmu"))
     tmp = Path(tempfile.mkdtemp(prefix="masters-"))
-    print("| master | system / scenario | step | mesh | DTE error / std | mesh line dB | wall s |")
-    print("|---|---|---|---|---|---|---|")
+    print("| master | system / scenario | step | mesh | DTE error / std | mesh line dB | first sidebands dB | wall s |")
+    print("|---|---|---|---|---|---|---|---|")
     for name in ([] if args.steps_only else args.systems.split(",")):
         desc = load_description(ROOT / name)
         duration, settle = desc.defaults["duration"], desc.defaults["settle"]
@@ -142,10 +177,10 @@ def main() -> None:
                     got, fs = run_libcosim(ssp, list(system.stages), duration, h, md)
                 wall = time.perf_counter() - t0
                 step = f"1/{round(1 / h)} s" if master == "ecos" else f"{round(h * 1e9)} ns"
-                for m, err, db, ran in compare(system, kin, got, fs, duration, settle):
+                for m, err, db, side, ran in compare(system, kin, got, fs, duration, settle):
                     ran_txt = "" if ran >= duration - 2 / fs else f" (stopped at {ran:.3g} s)"
                     print(f"| {master} | {name} / {scen} | {step} | {m} | {100 * err:.2f} %{ran_txt} | "
-                          f"{db:+.3f} | {wall:.1f} |", flush=True)
+                          f"{db:+.3f} | {side} | {wall:.1f} |", flush=True)
     if args.steps or args.steps_only:
         print()
         print("| master | system | largest stable step (of 1/25600, 1/12800, 1/6400, 1/3200 s) |")

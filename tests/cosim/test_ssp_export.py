@@ -19,8 +19,31 @@ from gearcore.dynamics.description import load_description
 from gearcore.fmi.build import build_all
 from gearcore.fmi.master import fmu_connections
 from gearcore.fmi.ssp import SSD, SSV, export_ssp
+from gearcore.signals import amplitude_spectrum, mesh_sideband_table
 
 SYSTEMS = Path(__file__).resolve().parents[2] / "system_models"
+#: seed 004's chipped stage-2 pinion: the mesh line and its first sidebands (GMF2 -/+ the
+#: pinion's 14.0 Hz) need 0.4 s after the settling time to be resolved (2.5 Hz bins)
+DURATION = 0.5
+
+
+def assert_lines_agree(system, stage, ref, other, fs):
+    """Issue 10: the mesh line and, on a faulty stage, its first sidebands (mesh line -/+ the
+    faulty gear's rotation frequency) of the DTE within 0.5 dB of the reference engine,
+    read with the library's sideband table within one bin."""
+    from gearcore.dynamics.reference import ReferenceModel
+    from gearcore.scenario import mesh_kinematics
+
+    kin = mesh_kinematics(ReferenceModel(system))[stage]
+    fr = kin["pinion_shaft_Hz"] if "pinion tooth" in " ".join(kin["faults"]) else kin["gear_shaft_Hz"]
+    orders = 1 if kin["faults"] else 0
+    sa, sb = amplitude_spectrum(ref, fs), amplitude_spectrum(other, fs)
+    ra, rb = (mesh_sideband_table(sp, kin["mesh_frequency_Hz"], fr, harmonics=1, orders=orders,
+                                  tol_Hz=sp.resolution_Hz) for sp in (sa, sb))
+    assert len(ra) == 2 * orders + 1
+    for x, y in zip(ra, rb):
+        db = 20 * np.log10(y.amplitude / x.amplitude)
+        assert abs(db) < 0.5, (stage, x.order, x.nominal_Hz, db)
 
 
 @pytest.fixture(scope="module")
@@ -76,7 +99,8 @@ def test_libcosim_runs_the_exported_ssp_at_the_sampling_step(tmp_path):
     connection reaches its input one step late in libcosim; the bodies compute their shaft
     and bearing forces themselves from the far end's motion extrapolated over that step, so
     the only error is the extrapolation's, O(h^3) in the far-end position.  2 % of the
-    dynamic part is issue 10's bound; measured 0.35 % (stage 1) and 0.10 % (stage 2).
+    dynamic part is issue 10's bound; measured 0.35 % (stage 1) and 0.10 % (stage 2).  The
+    mesh lines and the chipped stage-2 pinion's first sidebands within 0.5 dB.
     """
     import fmpy
     from libcosimpy.CosimEnums import CosimVariableType
@@ -87,8 +111,10 @@ def test_libcosim_runs_the_exported_ssp_at_the_sampling_step(tmp_path):
 
     fmus = tmp_path / "fmus"
     build_all(fmus)
-    system = load_description(SYSTEMS / "two_stage_spur").build("healthy")
-    duration, step_ns = 0.2, 39063
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        system = load_description(SYSTEMS / "two_stage_spur").build("chipped")
+    duration, step_ns = DURATION, 39063
     ssp = export_ssp(system, tmp_path / "ts.ssp", fmus, duration)
     ex = CosimExecution.from_ssp_file(str(ssp), step_size=step_ns)
     idx = {s.name.decode(): s.index for s in ex.slave_infos()}
@@ -110,6 +136,7 @@ def test_libcosim_runs_the_exported_ssp_at_the_sampling_step(tmp_path):
         assert m >= n - 1
         err = np.sqrt(np.mean((lib[k0:m] - a[k0:m]) ** 2)) / np.std(a[k0:m])
         assert err < 0.02, (st, err)
+        assert_lines_agree(system, st, a[k0:m], lib[k0:m], fs)
     del ex
 
 
@@ -130,7 +157,8 @@ def test_ecos_applies_the_parameter_set_and_runs_at_the_sampling_step(tmp_path):
     """ecos (ecospy) loads the exported SSP, applies the parameter set named ``initial`` (the
     stage-1 pinion reads back 29 teeth, not the FMU default 36), and its fixed-step (Jacobi)
     algorithm at exactly 1/25600 s agrees with the reference engine within issue 10's 2 % of
-    the DTE's dynamic part after the start-up (measured 0.35 % and 0.10 %)."""
+    the DTE's dynamic part after the start-up (measured 0.35 % and 0.10 %), and the mesh
+    lines and the chipped stage-2 pinion's first sidebands within 0.5 dB."""
     from gearcore.dynamics.reference import ReferenceModel
 
     ecospy = _ecospy()
@@ -139,7 +167,7 @@ def test_ecos_applies_the_parameter_set_and_runs_at_the_sampling_step(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         system = load_description(SYSTEMS / "two_stage_spur").build("chipped")
-    duration, h = 0.2, 1.0 / 25600
+    duration, h = DURATION, 1.0 / 25600
     ssp = export_ssp(system, tmp_path / "ts.ssp", fmus, duration)
     sim = ecospy.EcosSimulation(step_size=h, ssp_path=str(ssp))
     assert sim.init(parameter_set="initial")
@@ -160,6 +188,7 @@ def test_ecos_applies_the_parameter_set_and_runs_at_the_sampling_step(tmp_path):
         a = ref[f"{m}.dte_m"][k0:]
         err = np.sqrt(np.mean((a - x[k0:]) ** 2)) / np.std(a)
         assert err < 0.02, (m, err)
+        assert_lines_agree(system, m, a, x[k0:], 25600.0)
 
 
 def test_libcosim_applies_the_parameter_set(exported):
@@ -189,7 +218,8 @@ def test_libcosim_runs_the_osp_system_structure(tmp_path):
     sampling step within issue 10's 2 % of the reference engine's DTE dynamic part.
 
     OSP's BaseStepSize is 1/25600 s in seconds; libcosim truncates it to 39062 ns, the rate
-    the reference engine runs at here (measured 0.12 % for the chipped stage 2)."""
+    the reference engine runs at here (measured 0.12 % for the chipped stage 2); its mesh line
+    and first sidebands within 0.5 dB."""
     import fmpy
     from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimExecution import CosimExecution
@@ -206,7 +236,7 @@ def test_libcosim_runs_the_osp_system_structure(tmp_path):
     idx = {s.name.decode(): s.index for s in ex.slave_infos()}
     assert set(idx) == set(system.components)
     vr = {v.name: v.valueReference for v in fmpy.read_model_description(str(xml.parent / "GearcoreGearMesh.fmu")).modelVariables}
-    duration = 0.2
+    duration = DURATION
     n = int(duration * 25600)
     series = CosimObserver.create_time_series(buffer_size=n + 10)
     ex.add_observer(series)
@@ -220,3 +250,4 @@ def test_libcosim_runs_the_osp_system_structure(tmp_path):
     m, k0 = min(a.size, b.size), int(0.1 * fs)
     err = np.sqrt(np.mean((a[k0:m] - b[k0:m]) ** 2)) / np.std(a[k0:m])
     assert err < 0.02, err
+    assert_lines_agree(system, "stage2", a[k0:m], b[k0:m], fs)
