@@ -81,7 +81,8 @@ def test_load_constant_resisting_torque_decelerates_at_t_over_j(slave):
         s.step(h)
         w.append(s.get("flange.w"))
     t = h * np.arange(1, 51)
-    np.testing.assert_allclose(w, w0 - T * t / J, rtol=1e-12)
+    # exact but for round-off: 607 RK4 sub-steps of 1.65 us per 1 ms step, 30 000 in all
+    np.testing.assert_allclose(w, w0 - T * t / J, rtol=2e-11)
 
 
 def test_motor_speed_control_holds_reference_against_load(slave):
