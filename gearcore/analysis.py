@@ -23,12 +23,14 @@ from .signals import (amplitude_spectrum, condition_indicators_from_tsa, mesh_si
                       order_amplitudes, peak_near, time_synchronous_average)
 
 #: Level, dB re the mesh line, below which a sideband is not converged physics.  Measured on
-#: seed 004 (two_stage_spur, 1 s, docs/architecture.md): with the 1.65 us RK4 step every
-#: sideband printed above -60 dB moves by at most 0.22 dB when the step goes to 0.55 us and
-#: agrees between both engines within 0.05 dB; the healthy gearbox has none above -60 dB
-#: (its first sidebands, -73 dB at 1 s and -108 dB at 3 s, are window leakage and
-#: start-up residue; they move by up to 12 dB between engines and steps).
-NUMERICAL_FLOOR_DB = -60.0
+#: seed 004 (two_stage_spur, 1 s, every row analyze prints, docs/architecture.md): a fixed
+#: RK4 step beats with the stiffness table into spurious lines up to -48 dB under their
+#: mesh line, at every step tried from 3.3 to 0.275 us (each step at other lines); at the
+#: 1.65 us step every sideband above -45 dB moves by at most 0.21 dB when the step goes to
+#: 0.55 us and agrees between both engines within 0.05 dB, and the healthy gearbox has none
+#: above -45 dB (its first sidebands, -73 dB at 1 s and -108 dB at 3 s, are window leakage
+#: and start-up residue; they move by up to 12 dB between engines and steps).
+NUMERICAL_FLOOR_DB = -45.0
 #: SER's sideband orders per side (the condition_indicators default).
 _SER_ORDERS = 6
 

@@ -3,7 +3,7 @@ and condition indicator that ``gearcosim demo`` and ``gearcosim analyze`` print,
 acceleration, DTE and force, within 0.5 dB between the FMU co-simulation and the reference
 engine, healthy and chipped.
 
-A sideband below its floor (:func:`gearcore.analysis.sideband_floor_dB`: 60 dB under its
+A sideband below its floor (:func:`gearcore.analysis.sideband_floor_dB`: 45 dB under its
 mesh line, or the line's own window leakage) prints as ``< floor`` in both tables and is no
 converged physics (docs/architecture.md, "Noise floor of the printed table"); there both
 engines must print the floor.  SLF and SER likewise.  0.5 s runs (0.4 s after the settling
@@ -59,14 +59,19 @@ def test_demo_and_analyze_quantities_agree_within_half_a_dB(fmu_dir, scenario):
                 where = (signal, ma.mesh, k, n)
                 # the same floor (the same record), and both above it or both below
                 assert ma.floor_dB(n) == mb.floor_dB(n), where
-                assert ma.resolved(k, n) == mb.resolved(k, n), (where, r.level_dB)
-                if ma.resolved(k, n):
+                if ma.resolved(k, n) and mb.resolved(k, n):
                     assert abs(_db(ma.line(k, n), mb.line(k, n))) < 0.5, where
+                elif ma.resolved(k, n) or mb.resolved(k, n):  # only a reading at the floor may flip
+                    for s in (ma, mb):
+                        assert _db(s.line(k, 0), s.line(k, n)) < s.floor_dB(n) + 0.5, (where, r.level_dB)
             for key, v in ma.indicators.items():
                 where = (signal, ma.mesh, key)
-                assert ma.indicator_resolved(key) == mb.indicator_resolved(key), where
-                if ma.indicator_resolved(key):
-                    assert abs(_db(v, mb.indicators[key])) < 0.5, (where, v, mb.indicators[key])
+                w = mb.indicators[key]
+                if ma.indicator_resolved(key) and mb.indicator_resolved(key):
+                    assert abs(_db(v, w)) < 0.5, (where, v, w)
+                elif ma.indicator_resolved(key) or mb.indicator_resolved(key):
+                    floor = ma.indicator_floors[key]
+                    assert max(_db(floor, v), _db(floor, w)) < 0.5, (where, v, w, floor)
 
 
 def test_demo_table_prints_the_fault_and_floors_the_rest(fmu_dir):
