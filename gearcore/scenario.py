@@ -24,8 +24,8 @@ def mesh_kinematics(model: ReferenceModel) -> dict:
     """Mesh and shaft frequencies (Hz) and tooth counts of every mesh at the operating point."""
     out = {}
     for name, stage in model.system.stages.items():
-        fp = model.operating_speed[model.index[f"{name}.pinion.phi"]] / (2.0 * math.pi)
-        fg = model.operating_speed[model.index[f"{name}.gear.phi"]] / (2.0 * math.pi)
+        fp = model.operating_point.speed_of(f"{name}.pinion.phi") / (2.0 * math.pi)
+        fg = model.operating_point.speed_of(f"{name}.gear.phi") / (2.0 * math.pi)
         z1, z2 = stage.teeth
         out[name] = {"mesh_frequency_Hz": z1 * fp, "pinion_shaft_Hz": fp, "gear_shaft_Hz": fg,
                      "teeth": [z1, z2],
@@ -101,7 +101,8 @@ def run_scenario(system_dir, scenario: str = "healthy", engine: str = "reference
         "description": desc.scenarios[scenario].get("description", ""),
         "overrides": list(overrides), "duration_s": duration, "settle_s": defaults["settle"],
         "default_signal": defaults["signal"], "meshes": mesh_kinematics(model),
-        "static_mesh_force_N": dict(zip(model.mesh_names, map(float, model.static_mesh_force))),
+        "static_mesh_force_N": dict(zip(model.operating_point.mesh_names,
+                                        map(float, model.operating_point.mesh_force))),
         "mean_mesh_stiffness_N_per_m": dict(zip(model.mesh_names, map(float, model.m_mean_k))),
         "run_time_s": time.perf_counter() - t0,
     })

@@ -22,7 +22,7 @@ from .geometry import BevelPair
 from .material import Material
 from .stiffness import MeshStiffnessModel, TabulatedStiffness
 from .stiffness.faults import FAULT_TYPES, fault_fields
-from .stiffness.model_fields import (ALIASES, PAIR_FIELDS, SLICES, TRANSVERSE_PRESSURE_ANGLE,
+from .stiffness.model_fields import (ALIASES, PAIR_FIELDS, TABLE_FIELDS, SLICES, TRANSVERSE_PRESSURE_ANGLE,
                                      build_pair)
 
 FAULT_KINDS = (*FAULT_TYPES, "table")
@@ -73,7 +73,7 @@ STIFFNESS_KEYS = {"slices": "face-width slices", "points_per_mesh": "samples per
                   "mesh_periods": "mesh periods to cover (default: a revolution of the faulty gear)",
                   "gwma_sigma_deg": "Gaussian-weighted moving average sigma, deg of pinion angle"}
 META_KEYS = {"name": "title", "description": "free text", "source": "where the data come from"}
-TABLE_KEYS = {"kind", "file", "span", "gwma_sigma_deg"}
+TABLE_KEYS = {"kind"} | {f.key for f in TABLE_FIELDS}
 #: The file keys of each fault kind, from the kinds' declarations (gearcore.fields).
 FAULT_KEYS = {
     **{kind: {"kind"} | {f.key for f in cls.FIELDS} | {f.fraction_key for f in cls.FIELDS if f.fraction_key}
@@ -288,15 +288,16 @@ def _parse_faults(faults, pair, base_dir: Path) -> tuple:
 
 def _build_fault(kind, f, key, pair, base_dir):
     if kind == "table":
-        if "file" not in f or not isinstance(f["file"], str):
-            raise ParameterError(f"{key}.file", f.get("file"), "must name a CSV file")
-        path = Path(f["file"])
+        path_f, span_f, sigma_f = TABLE_FIELDS
+        if path_f.key not in f:
+            raise ParameterError(f"{key}.{path_f.key}", None, "missing: must name a CSV file")
+        path = Path(path_f.from_file(f[path_f.key], f"{key}.{path_f.key}"))
         if not path.is_absolute():
             path = base_dir / path
-        span = _string(f"{key}.span", f.get("span", "auto"), ("auto", "mesh", "revolution"))
-        sigma = _number(f"{key}.gwma_sigma_deg", f.get("gwma_sigma_deg", 0.0), nonnegative=True)
+        span = span_f.from_file(f.get(span_f.key, span_f.default), f"{key}.{span_f.key}")
+        sigma = sigma_f.from_file(f.get(sigma_f.key, 0.0), f"{key}.{sigma_f.key}")
         try:
-            return TabulatedStiffness.from_csv(path, span, sigma * DEG)
+            return TabulatedStiffness.from_csv(path, span, sigma)
         except ParameterError as err:
             raise ParameterError(f"{key}.{err.name}", err.value, err.allowed) from None
     cls = FAULT_TYPES[kind]

@@ -6,7 +6,6 @@ GearMesh FMU variables and their ranges, the FMU parameter mapping, and docs/par
 """
 
 import dataclasses
-import math
 import sys
 from pathlib import Path
 
@@ -193,7 +192,7 @@ def test_component_parameters_round_trip_through_the_declarations():
 # --- gear pair, material, slicing ------------------------------------------------------------
 from gearcore.material import Material  # noqa: E402
 from gearcore.spec import MATERIAL_KEYS, PAIR_KEYS, parse_spec  # noqa: E402
-from gearcore.stiffness.model_fields import (ALIASES, PAIR_FIELDS, SLICES, TRANSVERSE_PRESSURE_ANGLE,  # noqa: E402
+from gearcore.stiffness.model_fields import (ALIASES, PAIR_FIELDS, SLICES, TABLE_FIELDS, TRANSVERSE_PRESSURE_ANGLE,  # noqa: E402
                                              build_pair, pair_values)
 
 
@@ -202,12 +201,16 @@ def test_material_fields_are_its_declaration():
     assert set(MATERIAL_KEYS) == {f.key for f in Material.FIELDS}
 
 
+def test_table_file_keys_are_the_declarations():
+    assert FAULT_KEYS["table"] == {"kind"} | {f.key for f in TABLE_FIELDS}
+
+
 def test_pair_file_keys_are_the_declarations():
     assert set(PAIR_KEYS) == {f.key for f in PAIR_FIELDS} | {TRANSVERSE_PRESSURE_ANGLE.key}
 
 
 def test_gearmesh_pair_variables_are_the_declarations(gearmesh_vars):
-    for f in PAIR_FIELDS + Material.FIELDS + (SLICES,):
+    for f in PAIR_FIELDS + Material.FIELDS + (SLICES,) + TABLE_FIELDS:
         names = [f"{g}.{f.fmu}" for g in ("pinion", "gear")] if f.per_gear else [f.fmu]
         for n in names:
             v = gearmesh_vars[n]

@@ -57,7 +57,7 @@ def check_operating_point(model) -> None:
                           "the next pair re-engages at its nominal start of contact, an impact "
                           "that a model without premature contact overstates", GeometryWarning,
                           stacklevel=2)
-        torque = model.static_mesh_force[m] * stage.base_radii[0]
+        torque = model.operating_point.mesh_force_of(name) * stage.base_radii[0]
         sigma = nominal_contact_stress(stage, torque)
         if sigma > CONTACT_STRESS_LIMIT:
             warnings.warn(f"{name}: pinion torque {torque:.4g} N.m gives a nominal contact stress of "

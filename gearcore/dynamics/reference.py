@@ -17,6 +17,7 @@ import numpy as np
 from .. import interrupt
 from ..errors import ParameterError, require
 from .components import Bearing, GearStage, Load, Motor, Shaft
+from .operating_point import OperatingPoint
 from .kernel import (KERNEL_FIELDS, SENSOR_CUTOFF_RATIO, STATUS_DIVERGED, Kernel, Recording,
                      sensor_sos)
 from .result import SimulationResult
@@ -275,6 +276,13 @@ class ReferenceModel:
         self.static_mesh_force = np.array([
             self.m_mean_k[m] * (self._mesh_projection(m)[1] @ q[self._mesh_projection(m)[0]] - self.m_b[m])
             for m in range(len(self.mesh_names))])
+        # the same arrays, by name, for the master, the exports and the checks
+        self.operating_point = OperatingPoint(
+            tuple(d.name for d in self.dofs), self.operating_speed, self.static_q,
+            tuple(self.source_names), src_torque,
+            {self.source_names[s]: float(self.s_par[s, 2]) for s in range(len(self.source_names))
+             if self.s_code[s] == 1},
+            tuple(self.mesh_names), self.static_mesh_force)
         self.kernel = Kernel(**{f: getattr(self, f) for f in KERNEL_FIELDS if not f.startswith("f_")})
 
     def initial_state(self) -> np.ndarray:

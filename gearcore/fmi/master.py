@@ -27,7 +27,7 @@ from ..dynamics.result import SimulationResult
 from ..dynamics.system import System
 from .. import interrupt
 from ..errors import GearcoreError, ParameterError, require
-from ..stiffness.model_fields import PAIR_FIELDS, pair_values
+from ..stiffness.model_fields import PAIR_FIELDS, TABLE_FIELDS, pair_values
 
 KIND_OF = {Motor: "Motor", Load: "Load", Shaft: "Shaft", Bearing: "Bearing", GearStage: "GearMesh"}
 from ..choices import COUPLINGS  # noqa: E402
@@ -89,8 +89,7 @@ def stage_parameters(stage: GearStage) -> dict:
         if table.path is None:
             raise ParameterError("table", table.source, "a GearMesh FMU reads a tabulated stiffness from "
                                  "its CSV file: build the table from a file")
-        p.update({"table.file": table.path, "table.span": table.span,
-                  "table.gwma_sigma": table.smoothing_sigma})
+        p.update(fmu_values(table, TABLE_FIELDS))
     return p
 
 
@@ -100,24 +99,21 @@ def component_parameters(reference: ReferenceModel, name: str, comp) -> dict:
     Start values are the reference engine's: operating speeds, static deflection, and the
     speed controller's feed-forward torque, so every engine starts from the same state.
     """
-    ref = reference
+    op = reference.operating_point
     if isinstance(comp, (Motor, Load)):
         p = fmu_values(comp.law)
-        d = ref.index[f"{name}.phi"]
-        s = ref.source_names.index(name)
-        p["torque"] = float(ref.s_par[s, 2] if comp.law.kind == "speed_control" else comp.law.torque)
-        p.update({**fmu_values(comp), "flange.phi_start": float(ref.static_q[d]),
-                  "flange.w_start": float(ref.operating_speed[d])})
+        p["torque"] = op.feed_forward.get(name, comp.law.torque)
+        p.update({**fmu_values(comp), "flange.phi_start": op.deflection_of(f"{name}.phi"),
+                  "flange.w_start": op.speed_of(f"{name}.phi")})
         return p
     if isinstance(comp, (Shaft, Bearing)):
         return fmu_values(comp)
     p = stage_parameters(comp)
     for gear in ("pinion", "gear"):
-        d = ref.index[f"{name}.{gear}.phi"]
-        p[f"{gear}.phi_start"] = float(ref.static_q[d])
-        p[f"{gear}.w_start"] = float(ref.operating_speed[d])
+        p[f"{gear}.phi_start"] = op.deflection_of(f"{name}.{gear}.phi")
+        p[f"{gear}.w_start"] = op.speed_of(f"{name}.{gear}.phi")
         for a in comp.translations:
-            p[f"{gear}_center.{a}_start"] = float(ref.static_q[ref.index[f"{name}.{gear}.{a}"]])
+            p[f"{gear}_center.{a}_start"] = op.deflection_of(f"{name}.{gear}.{a}")
     return p
 
 
@@ -180,7 +176,8 @@ def initial_inputs(reference: ReferenceModel, coupling: str = "compliance") -> d
     every body at the operating point, with its couplings already in place.
     """
     sysm = reference.system
-    q, v = reference.static_q, reference.operating_speed
+    op = reference.operating_point
+    q, v = op.deflection, op.speed
     acc = reference.initial_acceleration()
     out = {}
 

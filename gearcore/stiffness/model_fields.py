@@ -63,6 +63,19 @@ SLICES = Field("slices", "1", "face-width slices (none: 100 for helical and beve
                "or 100 when a fault covers only part of the face)", type="Integer", default=None,
                none_as=0, min=1, max=2000)
 
+#: A tabulated (FEM) stiffness replacing the computed curve (TabulatedStiffness; the file's
+#: ``kind = "table"``, the FMU's ``table.*``).
+TABLE_FIELDS = (
+    Field("path", "1", "tabulated (FEM) mesh stiffness replacing the computed curve: a CSV of pinion "
+          "angle and stiffness (files: relative to the file; FMU: a name in its resources/, an "
+          "absolute path or a file: URI, '' none)", type="String", key="file", fmu="table.file",
+          example=""),
+    Field("span", "1", "what the table covers", type="String", default="auto",
+          choices=("auto", "mesh", "revolution"), fmu="table.span"),
+    Field("smoothing_sigma", "rad", "GWMA smoothing of the table, pinion angle", default=0.0,
+          file_unit="deg", key="gwma_sigma_deg", fmu="table.gwma_sigma", min=0.0),
+)
+
 #: Geometry attribute names that the pair table calls otherwise (for messages).
 ALIASES = {"normal_module": "module", "outer_module": "module", "normal_pressure_angle": "pressure_angle"}
 

@@ -25,7 +25,7 @@ except ImportError as _exc:
 from gearcore.dynamics.components import GearStage  # pure declarations
 from gearcore.material import Material
 from gearcore.stiffness.faults import FAULT_TYPES, fault_fields
-from gearcore.stiffness.model_fields import ALIASES, PAIR_FIELDS, SLICES, build_pair
+from gearcore.stiffness.model_fields import ALIASES, PAIR_FIELDS, SLICES, TABLE_FIELDS, build_pair
 
 _AXES = ("x", "y", "z")
 _DEG = math.pi / 180
@@ -91,9 +91,8 @@ class GearcoreGearMesh(GearcoreSlave):
         # mesh and dynamics parameters from GearStage.FIELDS (mesh damping ratio 0.05 to start)
         *[field_var(f, {"mesh_damping_ratio": 0.05}.get(f.name)) for f in GearStage.FIELDS if "." not in f.fmu],
         *[v for i in range(FAULT_SLOTS) for v in _fault_vars(i)],
-        Var("table.file", PARAMETER, "String", "", "1", "tabulated (FEM) mesh stiffness replacing the computed curve: a CSV of pinion angle and stiffness, a file name in the FMU's resources/ or an absolute path ('' none)"),
-        Var("table.span", PARAMETER, "String", "auto", "1", "what the table covers: auto | mesh | revolution"),
-        Var("table.gwma_sigma", PARAMETER, "Real", 0.0, "rad", "GWMA smoothing of the table, pinion angle", 0.0),
+        *[field_var(f, description=f.description + (": " + " | ".join(f.choices) if f.choices else ""))
+          for f in TABLE_FIELDS],
         # defaults: seed 004 stage 2 at its operating point (pinion 11.38 N.m, 87.95 rad/s)
         *_gear_vars("pinion", 36, 0.294, 1.21e-4, 10e-3, 87.947, 11.379),
         *_gear_vars("gear", 90, 1.79, 3.89e-3, 15e-3, 35.179, -28.448),
@@ -147,7 +146,7 @@ class GearcoreGearMesh(GearcoreSlave):
             if not os.path.isabs(path) and self.resources:
                 path = os.path.join(self.resources, path)
             try:
-                faults.append(TabulatedStiffness.from_csv(path, v["table.span"], v["table.gwma_sigma"]))
+                faults.append(TabulatedStiffness.from_csv(path, **{f.name: v[f.fmu] for f in TABLE_FIELDS[1:]}))
             except ValueError as exc:
                 raise ValueError(f"table.{exc}") from None
             slots.append(None)
