@@ -1,8 +1,15 @@
-"""Lumped-parameter gearbox dynamics: components, systems and the reference engine."""
+"""Lumped-parameter gearbox dynamics: components, systems and the reference engine.
 
-from .components import Bearing, GearStage, Load, Motor, Shaft, TorqueLaw
-from .result import SimulationResult
-from .system import Connection, System
+The names are imported on first use (PEP 562), so that the component declarations
+(``gearcore.dynamics.components`` FIELDS, pure Python) import in a host whose Python lacks
+numpy or numba: an FMU then still builds its variable table and reports the missing package.
+"""
 
-__all__ = ["Bearing", "Connection", "GearStage", "Load", "Motor", "Shaft", "SimulationResult",
-           "System", "TorqueLaw"]
+from ..lazy import lazy_exports
+
+_WHERE = {"Bearing": "components", "GearStage": "components", "Load": "components",
+          "Motor": "components", "Shaft": "components", "TorqueLaw": "components",
+          "SimulationResult": "result", "Connection": "system", "System": "system"}
+
+__all__ = sorted(_WHERE)
+__getattr__, __dir__ = lazy_exports(__name__, _WHERE)

@@ -14,7 +14,6 @@ The FMUs are driven through FMPy's low-level API (``fmpy.fmi2.FMU2Slave``).
 
 from __future__ import annotations
 
-import math
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,8 +27,7 @@ from ..dynamics.result import SimulationResult
 from ..dynamics.system import System
 from .. import interrupt
 from ..errors import GearcoreError, ParameterError, require
-from ..geometry import BevelPair
-from ..stiffness import Chipping, RootCrack, Spall, ToothBreakage
+from ..stiffness.model_fields import PAIR_FIELDS, TABLE_FIELDS, pair_values
 
 KIND_OF = {Motor: "Motor", Load: "Load", Shaft: "Shaft", Bearing: "Bearing", GearStage: "GearMesh"}
 from ..choices import COUPLINGS  # noqa: E402
@@ -56,10 +54,9 @@ class FmuError(GearcoreError):
     """An FMU call failed; the message names the FMU instance and what it logged."""
 
 
-def _law_parameters(law) -> dict:
-    return {"law": law.kind, "torque": law.torque, "speed": law.speed, "kp": law.kp, "ki": law.ki,
-            "torque_limit": law.torque_limit if math.isfinite(law.torque_limit) else 1e12,
-            "breakdown_slip": law.breakdown_slip, "viscous": law.viscous, "quadratic": law.quadratic}
+def fmu_values(obj, fields=None) -> dict:
+    """FMU parameter values (SI) of a component or law, through its declaration (FIELDS)."""
+    return {f.fmu: f.to_fmu(getattr(obj, f.name)) for f in (fields or obj.FIELDS) if f.fmu}
 
 
 #: Fault slots of the GearMesh FMU (fmus/GearMesh/GearcoreGearMesh.py FAULT_SLOTS).
@@ -71,64 +68,28 @@ def stage_parameters(stage: GearStage) -> dict:
     model (per-gear tooth proportions, up to FAULT_SLOTS faults of any kind on either gear,
     off-centre spalls, and a tabulated stiffness by its file)."""
     model = stage.stiffness
-    pair = model.pair
-    p = {"youngs_modulus": model.material.youngs_modulus, "poisson_ratio": model.material.poisson_ratio,
-         "slices": int(model.layout.count), "points_per_mesh": int(stage.points_per_mesh),
-         "dof": stage.dof, "pinion.mass": stage.pinion_mass, "gear.mass": stage.gear_mass,
-         "pinion.inertia": stage.pinion_inertia, "gear.inertia": stage.gear_inertia,
-         "mesh_damping": stage.mesh_damping, "mesh_damping_ratio": stage.mesh_damping_ratio,
-         "mesh_damping_factor": stage.mesh_damping_factor, "backlash": stage.backlash,
-         "te_amplitude": stage.te_amplitude, "te_harmonic": int(stage.te_harmonic),
-         "te_phase": stage.te_phase, "friction": stage.friction}
-    if isinstance(pair, BevelPair):
-        p.update({"kind": "bevel", "module": pair.outer_module, "pressure_angle": pair.pressure_angle,
-                  "face_width": pair.face_width, "shaft_angle": pair.shaft_angle,
-                  "pinion.teeth": pair.teeth[0], "gear.teeth": pair.teeth[1]})
-        for i, g in enumerate(("pinion", "gear")):
-            p.update({f"{g}.addendum_coefficient": pair.addendum_coefficient[i],
-                      f"{g}.dedendum_coefficient": pair.dedendum_coefficient[i],
-                      f"{g}.rack_tip_radius_coefficient": pair.rack_tip_radius_coefficient[i],
-                      f"{g}.profile_shift": pair.profile_shift[i], f"{g}.bore_radius": pair.bore_radius[i]})
-    else:
-        g1 = pair.pinion
-        p.update({"kind": "helical" if g1.helix_angle else "spur", "module": g1.normal_module,
-                  "pressure_angle": g1.normal_pressure_angle, "helix_angle": g1.helix_angle,
-                  "face_width": pair.face_width, "pinion.teeth": g1.teeth, "gear.teeth": pair.gear.teeth,
-                  "center_distance": pair.center_distance or 0.0})
-        for name, g in (("pinion", pair.pinion), ("gear", pair.gear)):
-            p.update({f"{name}.addendum_coefficient": g.addendum_coefficient,
-                      f"{name}.dedendum_coefficient": g.dedendum_coefficient,
-                      f"{name}.rack_tip_radius_coefficient": g.rack_tip_radius_coefficient,
-                      f"{name}.profile_shift": g.profile_shift, f"{name}.bore_radius": g.bore_radius})
+    p = {**fmu_values(model.material), "slices": int(model.layout.count), **fmu_values(stage)}
+    table = pair_values(model.pair)
+    for f in PAIR_FIELDS:
+        value = table[f.name]
+        if f.per_gear:
+            p.update({f"{g}.{f.fmu}": f.to_fmu(x) for g, x in zip(("pinion", "gear"), value)})
+        else:
+            p[f.fmu] = f.to_fmu(value)
     require(len(model.faults) <= FAULT_SLOTS, "faults", len(model.faults),
             f"a GearMesh FMU carries at most {FAULT_SLOTS} tooth faults")
     for i in range(FAULT_SLOTS):
         p[f"fault[{i}].kind"] = "none"
     for i, f in enumerate(model.faults):
-        k = f"fault[{i}]"
-        p.update({f"{k}.gear": f.gear, f"{k}.tooth": int(f.tooth)})
-        if isinstance(f, Spall):
-            p.update({f"{k}.kind": "spall", f"{k}.profile_extent": f.profile_extent,
-                      f"{k}.face_extent": f.face_extent, f"{k}.profile_center": f.profile_center,
-                      f"{k}.face_center": -1.0 if f.face_center is None else f.face_center})
-            continue
-        a, b = f.face_start, f.face_end
-        p.update({f"{k}.face_start": a, f"{k}.face_end": 0.0 if b is None else b})
-        if isinstance(f, RootCrack):
-            p.update({f"{k}.kind": "crack", f"{k}.depth": f.depth, f"{k}.angle": f.angle,
-                      f"{k}.depth_profile": f.depth_profile})
-        elif isinstance(f, ToothBreakage):
-            p[f"{k}.kind"] = "breakage"
-        elif isinstance(f, Chipping):
-            p.update({f"{k}.kind": "chipping", f"{k}.height": f.height})
+        p[f"fault[{i}].kind"] = f.kind
+        p.update({f"fault[{i}].{fld.name}": fld.to_fmu(getattr(f, fld.name)) for fld in f.FIELDS})
     table = model.table
     p["table.file"] = ""
     if table is not None:
         if table.path is None:
             raise ParameterError("table", table.source, "a GearMesh FMU reads a tabulated stiffness from "
                                  "its CSV file: build the table from a file")
-        p.update({"table.file": table.path, "table.span": table.span,
-                  "table.gwma_sigma": table.smoothing_sigma})
+        p.update(fmu_values(table, TABLE_FIELDS))
     return p
 
 
@@ -138,24 +99,21 @@ def component_parameters(reference: ReferenceModel, name: str, comp) -> dict:
     Start values are the reference engine's: operating speeds, static deflection, and the
     speed controller's feed-forward torque, so every engine starts from the same state.
     """
-    ref = reference
+    op = reference.operating_point
     if isinstance(comp, (Motor, Load)):
-        p = _law_parameters(comp.law)
-        d = ref.index[f"{name}.phi"]
-        s = ref.source_names.index(name)
-        p["torque"] = float(ref.s_par[s, 2] if comp.law.kind == "speed_control" else comp.law.torque)
-        p.update({"inertia": comp.inertia, "flange.phi_start": float(ref.static_q[d]),
-                  "flange.w_start": float(ref.operating_speed[d])})
+        p = fmu_values(comp.law)
+        p["torque"] = op.feed_forward.get(name, comp.law.torque)
+        p.update({**fmu_values(comp), "flange.phi_start": op.deflection_of(f"{name}.phi"),
+                  "flange.w_start": op.speed_of(f"{name}.phi")})
         return p
     if isinstance(comp, (Shaft, Bearing)):
-        return {"stiffness": comp.stiffness, "damping": comp.damping}
+        return fmu_values(comp)
     p = stage_parameters(comp)
     for gear in ("pinion", "gear"):
-        d = ref.index[f"{name}.{gear}.phi"]
-        p[f"{gear}.phi_start"] = float(ref.static_q[d])
-        p[f"{gear}.w_start"] = float(ref.operating_speed[d])
+        p[f"{gear}.phi_start"] = op.deflection_of(f"{name}.{gear}.phi")
+        p[f"{gear}.w_start"] = op.speed_of(f"{name}.{gear}.phi")
         for a in comp.translations:
-            p[f"{gear}_center.{a}_start"] = float(ref.static_q[ref.index[f"{name}.{gear}.{a}"]])
+            p[f"{gear}_center.{a}_start"] = op.deflection_of(f"{name}.{gear}.{a}")
     return p
 
 
@@ -218,7 +176,8 @@ def initial_inputs(reference: ReferenceModel, coupling: str = "compliance") -> d
     every body at the operating point, with its couplings already in place.
     """
     sysm = reference.system
-    q, v = reference.static_q, reference.operating_speed
+    op = reference.operating_point
+    q, v = op.deflection, op.speed
     acc = reference.initial_acceleration()
     out = {}
 
@@ -543,15 +502,19 @@ class CoSimulation:
             progress=None, sink=None) -> SimulationResult:
         """Co-simulate ``duration`` s with communication step 1 / (sample_rate steps_per_sample).
 
-        ``steps_per_sample`` defaults to 1, or 2 when a mesh loses all contact somewhere (a
-        broken tooth with a contact ratio below 2): the re-engagement impact needs the
-        1/51200 s step to stay within 2 % of the reference engine (README step table).
+        ``steps_per_sample`` defaults to :data:`STEPS_PER_SAMPLE` (2: a 1/51200 s step at
+        25.6 kHz).  At one step per sample the shafts' far-end extrapolation (O(h^3)) is off
+        at the highest lines a body passes on, h w up to 2 at 5-8 kHz: the stage-1 mesh
+        harmonics 4-6 reach seed 004's stage-2 pinion 0.8-2.9 dB off and its healthy ER 0.87
+        dB off; at two they are within 0.4 dB and ER within 0.1 dB (issue 10).  A mesh that
+        loses all contact (a broken tooth, contact ratio below 2) needs 2 as well, to stay
+        within 2 % of the reference engine (README step table; :func:`default_steps_per_sample`).
         ``sink``: streaming, as :meth:`gearcore.dynamics.reference.ReferenceModel.simulate`
         (chunks of 0.1 s of samples; the result returned then holds none).
         """
         require(isinstance(duration, (int, float)) and duration > 0, "duration", duration, "must be > 0 s")
         if steps_per_sample is None:
-            steps_per_sample = default_steps_per_sample(self.system)
+            steps_per_sample = max(STEPS_PER_SAMPLE, default_steps_per_sample(self.system))
         require(isinstance(steps_per_sample, int) and steps_per_sample >= 1, "steps_per_sample",
                 steps_per_sample, "must be an integer >= 1")
         h = 1.0 / (sample_rate * steps_per_sample)
@@ -609,7 +572,14 @@ class CoSimulation:
                                 bool(message), message)
 
 
+#: Communication steps per output sample of our master by default (see :meth:`CoSimulation.run`).
+STEPS_PER_SAMPLE = 2
+
+
 def default_steps_per_sample(system: System) -> int:
-    """1, or 2 when a mesh loses all contact somewhere (the re-engagement impact)."""
+    """The fewest communication steps per sample for 2 % of the DTE's dynamic part: 1, or 2
+    when a mesh loses all contact somewhere (the re-engagement impact).  The third-party
+    masters' comparison (benchmarks/masters_table.py) runs at this step; our master's
+    default is at least :data:`STEPS_PER_SAMPLE`."""
     loses_contact = any(np.any(st.table.stiffness <= 0.0) for st in system.stages.values())
     return 2 if loses_contact else 1

@@ -1,8 +1,15 @@
-"""Time-varying mesh stiffness: potential-energy terms, faults, slicing and assembly."""
+"""Time-varying mesh stiffness: potential-energy terms, faults, slicing and assembly.
 
-from .faults import Chipping, RootCrack, Spall, ToothBreakage
-from .mesh import MeshStiffness, MeshStiffnessModel, mesh_stiffness
-from .tabulated import TabulatedStiffness, gwma
+The names are imported on first use (PEP 562), so that ``gearcore.stiffness.faults`` (the
+fault declarations, pure Python) imports in a host whose Python lacks numpy: an FMU then
+still builds its variable table and reports the missing package by name.
+"""
 
-__all__ = ["Chipping", "MeshStiffness", "MeshStiffnessModel", "RootCrack", "Spall",
-           "TabulatedStiffness", "ToothBreakage", "gwma", "mesh_stiffness"]
+from ..lazy import lazy_exports
+
+_WHERE = {"Chipping": "faults", "RootCrack": "faults", "Spall": "faults", "ToothBreakage": "faults",
+          "MeshStiffness": "mesh", "MeshStiffnessModel": "mesh", "mesh_stiffness": "mesh",
+          "TabulatedStiffness": "tabulated", "gwma": "tabulated"}
+
+__all__ = sorted(_WHERE)
+__getattr__, __dir__ = lazy_exports(__name__, _WHERE)

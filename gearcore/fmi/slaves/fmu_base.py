@@ -95,6 +95,7 @@ def _stable_gearcore() -> None:
 
 _stable_gearcore()
 
+from gearcore.dynamics.components import ROTOR_INERTIA, TorqueLaw  # pure declarations
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
@@ -153,6 +154,27 @@ FAILED = Var("failed", OUTPUT, "Boolean", False, "1",
              "failed step); the reason is logged; reset or free the instance")
 
 _SHARED: dict = {}
+
+
+def field_var(fld, start=None, prefix: str = "", description: str | None = None) -> Var:
+    """The FMU parameter of a declared field (gearcore.fields.Field): name, type, SI unit,
+    range and description all from the declaration; ``start`` overrides its start value."""
+    return Var(prefix + fld.fmu, PARAMETER, fld.type, fld.fmu_start if start is None else start,
+               fld.unit, description or fld.description, fld.fmu_min, fld.max)
+
+
+def field_kwargs(values, fields, prefix: str = "") -> dict:
+    """Library keyword arguments from the FMU values of declared fields."""
+    return {f.name: f.from_fmu(values[prefix + f.fmu]) for f in fields if f.fmu}
+
+
+def fmi_names(text: str, fields) -> str:
+    """A library message ``field = value: ...`` with the field named as its FMU variable."""
+    name, sep, rest = text.partition(" = ")
+    for f in fields:
+        if f.name == name and f.fmu:
+            return f.fmu + sep + rest
+    return text
 
 
 def shared(key: str, variables) -> tuple:
@@ -216,8 +238,11 @@ class GearcoreSlave(Fmi2Slave):
     def all_variables(cls) -> tuple:
         """The kind's variables and the ``failed`` status output every kind has."""
         return cls.VARIABLES + (FAILED,)
-    #: True for compliances: outputs follow the inputs at once (direct feedthrough).
+    #: True for compliances: outputs follow the inputs at once (direct feedthrough), and the
+    #: slave has no state of its own (a step changes no output).
     FEEDTHROUGH = False
+    #: Outputs of a feedthrough kind that depend on the parameters only (set at initialisation).
+    PARAMETER_OUTPUTS: tuple = ()
     author = "gearcosim"
     license = "MIT"
     from gearcore import __version__ as version  # the one version string
@@ -233,7 +258,6 @@ class GearcoreSlave(Fmi2Slave):
         self._dirty = True
         self._real_inputs = [(v.name, v.unit, v.min, v.max) for v in self.all_variables()
                              if v.causality == INPUT and v.type == "Real"]
-        self._bounded = {n for n, _, lo, hi in self._real_inputs if lo is not None or hi is not None}
         for v in self.all_variables():
             self.values[v.name] = v.start
             causality = {PARAMETER: Fmi2Causality.parameter, INPUT: Fmi2Causality.input,
@@ -249,8 +273,20 @@ class GearcoreSlave(Fmi2Slave):
                 kw["initial"] = Fmi2Initial.calculated
             self.register_variable(_TYPES[v.type](v.name, **kw), nested=False)
         self._real_names = {vr: var.name for vr, var in self.vars.items() if isinstance(var, Real)}
-        # inputs only: parameters go through the generic setter (locked after initialisation)
-        self._settable = {v.name for v in self.VARIABLES if v.causality == INPUT and v.type == "Real"}
+        # inputs only: parameters go through the generic setter (locked after initialisation).
+        # Per value reference: the name and the range a value must lie in to need no check at
+        # the next step (finite, within the declared min and max): one chained comparison
+        # is False for nan, +-inf and a value out of range alike.
+        big = sys.float_info.max
+        declared = {v.name: v for v in self.VARIABLES}
+        self._settable = {vr: (v.name, -big if v.min is None else v.min, big if v.max is None else v.max)
+                          for vr, v in ((vr, declared.get(var.name)) for vr, var in self.vars.items())
+                          if v is not None and v.causality == INPUT and v.type == "Real"}
+        # feedthrough outputs that follow the inputs (the others, a compliance's c and d,
+        # depend on the parameters only and are written at initialisation)
+        fixed = set(self.PARAMETER_OUTPUTS)
+        self._fed = frozenset(vr for vr, var in self.vars.items()
+                              if var.causality == Fmi2Causality.output and var.name not in fixed)
 
     # --- variables ---------------------------------------------------------------------
     # The getters and setters pythonfmu keeps in self.vars reach the instance through a weak
@@ -263,7 +299,7 @@ class GearcoreSlave(Fmi2Slave):
         me = weakref.ref(self)
         if name == "failed":
             return lambda: bool(me()._failure)
-        if var.causality == OUTPUT and self.FEEDTHROUGH:
+        if var.causality == OUTPUT and self.FEEDTHROUGH and name not in self.PARAMETER_OUTPUTS:
             def get_value():
                 s = me()
                 if s._dirty and s._initialized and not s._failure:
@@ -293,7 +329,9 @@ class GearcoreSlave(Fmi2Slave):
     # Fast paths for the calls a master makes every step: pythonfmu's generic versions go
     # through a lambda and a type check per variable.
     def get_real(self, vrs):
-        if self.FEEDTHROUGH and self._dirty and self._initialized and not self._failure:
+        # a compliance's outputs are computed when one that follows the inputs is read
+        if self._dirty and self.FEEDTHROUGH and self._initialized and not self._failure \
+                and not self._fed.isdisjoint(vrs):
             self._refresh()
         names, values = self._real_names, self.values
         try:
@@ -302,14 +340,15 @@ class GearcoreSlave(Fmi2Slave):
             return super().get_real(vrs)  # raises pythonfmu's TypeError for a non-Real
 
     def set_real(self, vrs, reals):
-        names, values = self._real_names, self.values
+        settable, values = self._settable, self.values
         for vr, x in zip(vrs, reals):
-            name = names.get(vr)
-            if name is None or name not in self._settable:
+            entry = settable.get(vr)
+            if entry is None:  # a parameter, an output, an unknown reference
                 self._unchecked = True
                 return super().set_real(vrs, reals)  # the generic checks and messages
+            name, lo, hi = entry
             values[name] = x
-            if name in self._bounded or not math.isfinite(x):
+            if not lo <= x <= hi:  # nan, +-inf or out of range
                 self._unchecked = True  # checked at the next step, refused with its name
         self._dirty = True
 
@@ -354,9 +393,7 @@ class GearcoreSlave(Fmi2Slave):
             if not (math.isfinite(step_size) and step_size > 0):
                 raise StepRefused(f"communication step = {step_size!r}: must be a finite number > 0 s")
             self.step(current_time, step_size)
-            if self.FEEDTHROUGH:
-                self._dirty = True  # outputs follow the inputs; computed when read
-            else:
+            if not self.FEEDTHROUGH:  # a compliance's outputs follow its inputs: computed when read
                 self.update_outputs()
         except StepRefused as exc:
             self.log(self._message(exc) + " (step refused; the instance is unchanged)", Fmi2Status.error)
@@ -617,18 +654,13 @@ _ROTOR_PORT = ("flange.tau", "flange.c", "flange.d", "flange.phi_far", "flange.w
 
 
 def rotor_variables(inertia, law, torque, speed, role):
-    """Variables of a rotor FMU (role: 'driving' for the Motor, 'resisting' for the Load)."""
+    """Variables of a rotor FMU (role: 'driving' for the Motor, 'resisting' for the Load);
+    the parameters from the Motor / Load and TorqueLaw declarations, with these start values."""
+    starts = {"law": law, "torque": torque, "speed": speed, "kp": 1.0, "ki": 10.0, "torque_limit": 1.0e6}
     return (
-        Var("inertia", PARAMETER, "Real", inertia, "kg.m2", "rotor inertia J", 0.0),
-        Var("law", PARAMETER, "String", law, "1", f"{role} torque law: {LAWS}"),
-        Var("torque", PARAMETER, "Real", torque, "N.m", f"constant (or feed-forward) {role} torque"),
-        Var("speed", PARAMETER, "Real", speed, "rad/s", "reference speed (speed_control) or synchronous speed (induction)"),
-        Var("kp", PARAMETER, "Real", 1.0, "N.m.s/rad", "proportional gain of the speed controller", 0.0),
-        Var("ki", PARAMETER, "Real", 10.0, "N.m/rad", "integral gain of the speed controller", 0.0),
-        Var("torque_limit", PARAMETER, "Real", 1.0e6, "N.m", "controller torque limit, or breakdown torque (induction)", 0.0),
-        Var("breakdown_slip", PARAMETER, "Real", 0.2, "1", "slip at the breakdown torque (induction)", 0.0, 1.0),
-        Var("viscous", PARAMETER, "Real", 0.0, "N.m.s/rad", "linear speed coefficient (polynomial)"),
-        Var("quadratic", PARAMETER, "Real", 0.0, "N.m.s2/rad2", "quadratic speed coefficient (polynomial)"),
+        field_var(ROTOR_INERTIA, inertia),
+        *[field_var(f, starts.get(f.fmu), description=f"{role} {f.description}: {LAWS}" if f.fmu == "law" else None)
+          for f in TorqueLaw.FIELDS if f.fmu],
         Var("flange.phi_start", PARAMETER, "Real", 0.0, "rad", "initial rotation"),
         Var("flange.w_start", PARAMETER, "Real", speed, "rad/s", "initial speed"),
         sensor_variable(),
@@ -642,7 +674,6 @@ def rotor_build(self):
     try:
         import numpy as np
 
-        from gearcore.dynamics.components import TorqueLaw
         from gearcore.dynamics.coupled import RotorModel
     except ImportError as exc:
         require_packages(exc)
@@ -650,15 +681,11 @@ def rotor_build(self):
     v = self.values
     self.require(v["law"] != "curve", "law", v["law"],
                  f"the FMU offers {LAWS} (a torque-speed curve has no table input here)")
-    kwargs = dict(kind=v["law"], torque=v["torque"], speed=v["speed"], kp=v["kp"], ki=v["ki"],
-                  torque_limit=v["torque_limit"], breakdown_slip=v["breakdown_slip"],
-                  viscous=v["viscous"], quadratic=v["quadratic"])
     try:
-        law = TorqueLaw(**kwargs)
+        law = TorqueLaw(**field_kwargs(v, TorqueLaw.FIELDS))
+        ROTOR_INERTIA.check(v["inertia"])
     except ValueError as exc:
-        raise ValueError(str(exc)) from None
-    self.require(isinstance(v["inertia"], float) and v["inertia"] > 0 and math.isfinite(v["inertia"]),
-                 "inertia", v["inertia"], "must be a finite number > 0 kg.m2")
+        raise ValueError(fmi_names(str(exc), TorqueLaw.FIELDS)) from None
     self.body = RotorModel(v["inertia"], law, self.SIGN)
     self.body.set_state([v["flange.phi_start"]], [v["flange.w_start"]])
     self._f, self._k, self._c = np.zeros(1), np.zeros(1), np.zeros(1)
