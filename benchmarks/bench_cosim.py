@@ -35,11 +35,16 @@ def main() -> None:
     cs = CoSimulation(system, DEFAULT_FMU_DIR)
     setup = time.perf_counter() - t0
     t0 = time.perf_counter()
-    r = cs.run(1.0)
+    r = cs.run(1.0, steps_per_sample=1)  # the target's 1/25600 s step
     cos = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    CoSimulation(system, DEFAULT_FMU_DIR).run(1.0)  # the master's default: 2 steps per sample
+    cos2 = time.perf_counter() - t0
     print(f"two_stage_spur healthy, 1 s at 1/25600 s, {len(system.components)} FMU instances")
     print(f"  co-simulation {cos:.2f} s (+ {setup:.2f} s instantiation), target 4 s")
-    print(f"  reference engine {ref:.3f} s; co-simulation / reference = {cos / ref:.1f}")
+    print(f"  at the default 1/51200 s step: {cos2:.2f} s")
+    print(f"  reference engine {ref:.3f} s; co-simulation / reference = {cos / ref:.1f} "
+          f"(default step: {cos2 / ref:.1f})")
     print(f"  {r.time.size} samples, partial = {r.partial}")
 
 

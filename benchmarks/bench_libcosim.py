@@ -90,17 +90,23 @@ def main() -> None:
     lc, lc_cpu, dte = libcosim_run(ssp, list(system.stages), d, dte_vr)
     lc, lc_cpu = lc / d, lc_cpu / d
 
-    ours = float("nan")
+    ours = ours2 = float("nan")
     if not args.skip_master:
         CoSimulation(system, DEFAULT_FMU_DIR).run(0.01)  # warm-up: FMU extraction
-        cs = CoSimulation(system, DEFAULT_FMU_DIR)
-        t0 = time.perf_counter()
-        cs.run(d)
-        ours = (time.perf_counter() - t0) / d
+        # at the target's 1/25600 s (one step per sample), then at the default two
+        for spp in (1, 2):
+            cs = CoSimulation(system, DEFAULT_FMU_DIR)
+            t0 = time.perf_counter()
+            cs.run(d, steps_per_sample=spp)
+            if spp == 1:
+                ours = (time.perf_counter() - t0) / d
+            else:
+                ours2 = (time.perf_counter() - t0) / d
 
     print(f"two_stage_spur healthy, {d:g} s simulated at 1/25600 s, {len(system.components)} FMUs")
     print(f"  libcosim          {lc:7.2f} s per simulated s (target 10; CPU time {lc_cpu:.2f} s)")
-    print(f"  our master        {ours:7.2f} s per simulated s (target 4)")
+    print(f"  our master        {ours:7.2f} s per simulated s (target 4; at its default 1/51200 s "
+          f"step: {ours2:.2f} s)")
     print(f"  reference engine  {ref:7.3f} s per simulated s")
     print(f"  libcosim / reference = {lc / ref:.1f}, our master / reference = {ours / ref:.1f}, "
           f"libcosim / our master = {lc / ours:.2f}")
