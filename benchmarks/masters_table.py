@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gearcore.analysis import faulty_shaft
 from gearcore.dynamics.description import load_description
 from gearcore.dynamics.reference import ReferenceModel
 from gearcore.fmi.build import DEFAULT_FMU_DIR, build_all
@@ -113,11 +114,8 @@ def line_differences(a, b, fs, mesh_Hz, shaft_Hz=None):
 
 def faulty_shaft_Hz(kin_stage: dict):
     """Rotation frequency of the gear carrying a fault in a stage (mesh_kinematics entry), or None."""
-    faults = " ".join(kin_stage["faults"])
-    if not faults:
-        return None
-    return kin_stage["gear_shaft_Hz"] if (" gear tooth" in faults and " pinion tooth" not in faults) \
-        else kin_stage["pinion_shaft_Hz"]
+    shaft = faulty_shaft(kin_stage)
+    return None if shaft is None else kin_stage[f"{shaft}_shaft_Hz"]
 
 
 def compare(system, kin, got, fs, duration, settle):

@@ -35,6 +35,20 @@ NUMERICAL_FLOOR_DB = -45.0
 _SER_ORDERS = 6
 
 
+def fault_text(fault: dict) -> str:
+    """One fault of ``gearcore.scenario.mesh_kinematics`` for people: "chipping on pinion tooth 0"."""
+    return f"{fault['kind']} on {fault['gear']} tooth {fault['tooth']}"
+
+
+def faulty_shaft(mesh: dict):
+    """The gear ("pinion" or "gear") whose rotation modulates a mesh of ``gearcore.scenario.mesh_kinematics``:
+    the gear carrying its faults (the pinion when both do), or None for a healthy mesh."""
+    gears = {f["gear"] for f in mesh.get("faults", [])}
+    if not gears:
+        return None
+    return "gear" if gears == {"gear"} else "pinion"
+
+
 def hann_leakage_dB(offset_Hz: float, resolution_Hz: float) -> float:
     """Sidelobe envelope of the Hann window at ``offset_Hz`` from a line, dB re the line:
     ``1 / (pi d (d^2 - 1))`` at ``d = offset / resolution`` bins (0 dB within 1.5 bins)."""
@@ -221,8 +235,7 @@ def signature(x, fs: float, meshes: dict, signal: str = "signal", harmonics: int
     for name, mk in meshes.items():
         shaft = mk.get("shaft")
         if shaft is None:
-            faults = " ".join(mk.get("faults", []))
-            shaft = "gear" if (" gear tooth" in faults and " pinion tooth" not in faults) else "pinion"
+            shaft = faulty_shaft(mk) or "pinion"
         if shaft not in ("pinion", "gear"):
             raise ParameterError("--shaft", shaft, "must be 'pinion' or 'gear'")
         fr = mk["pinion_shaft_Hz"] if shaft == "pinion" else mk["gear_shaft_Hz"]

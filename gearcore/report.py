@@ -24,13 +24,12 @@ import html
 import io
 import json
 import math
-import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
-from .analysis import result_signature
+from .analysis import fault_text, result_signature
 from .errors import ParameterError
 from .signals import (
     amplitude_spectrum,
@@ -40,7 +39,6 @@ from .signals import (
     time_synchronous_average,
 )
 
-_FAULT_TEXT = re.compile(r"(\w+) on (pinion|gear) tooth (\d+)")
 
 INDICATORS = {
     "rms": ("RMS of the TSA", "amplitude"),
@@ -65,7 +63,8 @@ def parse_faults(info: dict) -> list:
     ----------
     info : dict
         A result's ``info`` (its JSON sidecar): ``info["meshes"][mesh]["faults"]`` holds
-        texts such as "chipping on pinion tooth 0".
+        each fault as data, ``{"kind": "chipping", "gear": "pinion", "tooth": 0}``
+        (gearcore.scenario.mesh_kinematics).
 
     Returns
     -------
@@ -73,10 +72,11 @@ def parse_faults(info: dict) -> list:
     """
     out = []
     for mesh, mk in (info.get("meshes") or {}).items():
-        for text in mk.get("faults", []):
-            m = _FAULT_TEXT.search(str(text))
-            if m:
-                out.append((mesh, m.group(2), int(m.group(3)), m.group(1)))
+        for i, f in enumerate(mk.get("faults", [])):
+            if not (isinstance(f, dict) and {"kind", "gear", "tooth"} <= set(f)):
+                raise ParameterError(f"meshes.{mesh}.faults[{i}]", f, "must be a table with kind, gear and "
+                                     "tooth (the result's JSON sidecar; write the result again)")
+            out.append((mesh, f["gear"], int(f["tooth"]), f["kind"]))
     return out
 
 
@@ -630,7 +630,7 @@ def _provenance_rows(result, path) -> dict:
     faults = []
     for mesh, mk in (info.get("meshes") or {}).items():
         for f in mk.get("faults", []):
-            faults.append(f"{mesh}: {f}")
+            faults.append(f"{mesh}: {fault_text(f) if isinstance(f, dict) else f}")
     meshes = "; ".join(
         f"{m}: z = {mk['teeth'][0]}/{mk['teeth'][1]}, f_m = {mk['mesh_frequency_Hz']:.3f} Hz, "
         f"pinion shaft {mk['pinion_shaft_Hz']:.3f} Hz, gear shaft {mk['gear_shaft_Hz']:.3f} Hz"

@@ -21,7 +21,9 @@ from .choices import ENGINES  # noqa: E402
 
 
 def mesh_kinematics(model: ReferenceModel) -> dict:
-    """Mesh and shaft frequencies (Hz) and tooth counts of every mesh at the operating point."""
+    """Mesh and shaft frequencies (Hz), tooth counts and tooth faults of every mesh at the
+    operating point; each fault as data, ``{"kind", "gear", "tooth"}`` (docs/architecture.md:
+    fault identity travels as data, not as a sentence)."""
     out = {}
     for name, stage in model.system.stages.items():
         fp = model.operating_point.speed_of(f"{name}.pinion.phi") / (2.0 * math.pi)
@@ -29,7 +31,8 @@ def mesh_kinematics(model: ReferenceModel) -> dict:
         z1, z2 = stage.teeth
         out[name] = {"mesh_frequency_Hz": z1 * fp, "pinion_shaft_Hz": fp, "gear_shaft_Hz": fg,
                      "teeth": [z1, z2],
-                     "faults": [f"{f.kind} on {f.gear} tooth {f.tooth}" for f in stage.stiffness.faults]}
+                     "faults": [{"kind": f.kind, "gear": f.gear, "tooth": int(f.tooth)}
+                                for f in stage.stiffness.faults]}
     return out
 
 

@@ -19,6 +19,7 @@ from gearcore.dynamics.description import load_description
 from gearcore.fmi.build import build_all
 from gearcore.fmi.master import fmu_connections
 from gearcore.fmi.ssp import SSD, SSV, export_ssp
+from gearcore.analysis import faulty_shaft
 from gearcore.signals import amplitude_spectrum, mesh_sideband_table
 
 SYSTEMS = Path(__file__).resolve().parents[2] / "system_models"
@@ -35,7 +36,7 @@ def assert_lines_agree(system, stage, ref, other, fs):
     from gearcore.scenario import mesh_kinematics
 
     kin = mesh_kinematics(ReferenceModel(system))[stage]
-    fr = kin["pinion_shaft_Hz"] if "pinion tooth" in " ".join(kin["faults"]) else kin["gear_shaft_Hz"]
+    fr = kin["gear_shaft_Hz"] if faulty_shaft(kin) == "gear" else kin["pinion_shaft_Hz"]
     orders = 1 if kin["faults"] else 0
     sa, sb = amplitude_spectrum(ref, fs), amplitude_spectrum(other, fs)
     ra, rb = (mesh_sideband_table(sp, kin["mesh_frequency_Hz"], fr, harmonics=1, orders=orders,

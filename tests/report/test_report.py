@@ -218,3 +218,14 @@ def test_page_in_headless_chromium(page, tmp_path):
     assert not _console_lines(run.stderr), _console_lines(run.stderr)
     assert shot.stat().st_size > 100_000
     print(f"\nreport screenshot: {shot}\nreport page: {page}")
+
+
+def test_fault_identity_is_read_as_data():
+    from gearcore.errors import ParameterError
+    from gearcore.report import parse_faults
+
+    info = {"meshes": {"stage2": {"faults": [{"kind": "chipping", "gear": "pinion", "tooth": 0}]},
+                       "stage1": {"faults": []}}}
+    assert parse_faults(info) == [("stage2", "pinion", 0, "chipping")]
+    with pytest.raises(ParameterError, match=r"meshes\.stage2\.faults\[0\]"):
+        parse_faults({"meshes": {"stage2": {"faults": ["chipping on pinion tooth 0"]}}})
