@@ -14,7 +14,8 @@ the start values are the FMUs' parameters at the operating point (as the SSP par
   bodies read the far end's time stamp (``t``) and extrapolate from it either way.
 
 Both must stay within issue 10's 2 % of the dynamic part (standard deviation) of the
-reference engine's DTE after the start-up, and 0.5 dB on the mesh lines.
+reference engine's DTE after the start-up, and 0.5 dB on the mesh lines and the chipped
+stage-2 pinion's first sidebands (GMF2 -/+ 14.0 Hz: 0.4 s after the start-up resolve them).
 """
 
 from __future__ import annotations
@@ -31,11 +32,11 @@ from gearcore.dynamics.description import load_description
 from gearcore.dynamics.reference import ReferenceModel
 from gearcore.fmi.build import build_all
 from gearcore.fmi.master import KIND_OF, component_parameters, fmu_connections, initial_inputs
-from gearcore.signals import amplitude_spectrum, peak_near
+from lines import assert_lines_agree
 
 SYSTEMS = Path(__file__).resolve().parents[2] / "system_models"
 FS = 25600.0
-DURATION = 0.25
+DURATION = 0.5
 
 
 @pytest.fixture(scope="module")
@@ -108,7 +109,4 @@ def test_plain_loop_agrees_with_the_reference_engine(fmus, order):
         a, b = ref[f"{m}.dte_m"][k0:], x[k0:]
         err = np.sqrt(np.mean((a - b) ** 2)) / np.std(a)
         assert err < 0.02, (order, m, err)
-        fm = system.stages[m].teeth[0] * reference.operating_speed[reference.index[f"{m}.pinion.phi"]] / (2 * np.pi)
-        sa, sb = amplitude_spectrum(a, FS), amplitude_spectrum(b, FS)
-        la, lb = peak_near(sa, fm, sa.resolution_Hz)[1], peak_near(sb, fm, sb.resolution_Hz)[1]
-        assert abs(20 * np.log10(lb / la)) < 0.5, (order, m)
+        assert_lines_agree(system, m, a, b, FS)
