@@ -130,6 +130,8 @@ typedef struct Module {
     struct Handle *handles; /* the FMU states of all its instances (under lock) */
     Var *vars;      /* indexed by value reference */
     size_t nvars;   /* highest value reference + 1 */
+    void (*finalize)(void); /* pythonfmu's finalizePythonInterpreter (see release_python_states) */
+    int finalized;
     struct Module *next;
 } Module;
 
@@ -314,6 +316,42 @@ bad:
     return NULL;
 }
 
+/*
+ * The abort at exit of issue 11 (item 4, "corrupted double-linked list" in OpenBLAS's thread
+ * shutdown): pythonfmu 0.7 (src/pythonfmu/PySlaveInstance.cpp) keeps its interpreter helper
+ * in a namespace-scope `std::shared_ptr<PyState> pyState` and also resets it from an
+ * `__attribute__((destructor))` (onLibraryUnload -> finalizePythonInterpreter: pyState =
+ * nullptr).  At process exit glibc runs the C++ static destructors of a library that is
+ * still loaded from exit()'s handler list (__cxa_atexit), *before* _dl_fini runs the
+ * library's .fini_array.  So ~shared_ptr releases the PyState first (the 0x90-byte
+ * make_shared block is freed, the pointer is left as it was), then finalizePythonInterpreter
+ * swaps the dangling pointer out and releases it again: an atomic decrement of the freed
+ * block's use count (bytes 8-11, where malloc keeps the free-list link `bk`).  With one FMU
+ * kind the block sits in the tcache and the decrement only spoils its key; with several
+ * kinds (one pythonfmu binary each, each with its own pyState) the blocks go to the small
+ * bins and the next unlink there (OpenBLAS freeing thread stacks in its destructor) finds
+ * the list broken and aborts.  Fix without touching pythonfmu: after loading each binary the
+ * shim registers an exit handler (so it runs before that binary's static destructor, exit
+ * handlers being last-in first-out) that calls the binary's exported
+ * finalizePythonInterpreter once: the PyState is released there and the pointer nulled, and
+ * both later releases then see nullptr and do nothing.  The effect is otherwise the same as
+ * pythonfmu's own (the same ~PyState, at the same stage of exit).  pythonfmu is never
+ * dlclose'd by the shim, so its dlclose order (fini_array before __cxa_finalize, which is
+ * safe) never applies.
+ */
+static void release_python_states(void) {
+    for (;;) {
+        Module *m;
+        pthread_mutex_lock(&lock);
+        for (m = modules; m && (m->finalized || !m->finalize); m = m->next) {
+        }
+        if (m) m->finalized = 1;
+        pthread_mutex_unlock(&lock);
+        if (!m) return;
+        m->finalize(); /* outside the lock: ~PyState joins pythonfmu's helper thread */
+    }
+}
+
 /** The Module of a resource folder: loaded at its first instantiation in the process. */
 static Module *module_for(const char *resdir, char *err, size_t errlen) {
     Module *m;
@@ -343,9 +381,13 @@ static Module *module_for(const char *resdir, char *err, size_t errlen) {
     SYM(SetBoolean) SYM(SetString) SYM(GetFMUstate) SYM(SetFMUstate) SYM(FreeFMUstate)
     SYM(SerializedFMUstateSize) SYM(SerializeFMUstate) SYM(DeSerializeFMUstate) SYM(DoStep)
 #undef SYM
+    *(void **)&m->finalize = dlsym(m->dl, "finalizePythonInterpreter"); /* absent: nothing to do */
     m->resdir = strdup(resdir);
     m->next = modules;
     modules = m;
+    /* registered after this dlopen, hence run before this binary's static destructors; every
+     * registration releases all modules not yet released (see release_python_states) */
+    if (m->finalize) (void)atexit(release_python_states);
 done:
     pthread_mutex_unlock(&lock);
     return m;
