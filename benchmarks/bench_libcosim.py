@@ -14,7 +14,6 @@ Run: ``python benchmarks/bench_libcosim.py [--duration 1] [--skip-master]``.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import tempfile
 import time
@@ -113,10 +112,6 @@ def main() -> None:
     print("  libcosim DTE recorded: " + ", ".join(f"{m} {x.size} samples, finite {bool(np.all(np.isfinite(x)))}"
                                                   for m, x in dte.items()))
     sys.stdout.flush()
-    # A process that ran both libcosim and FMPy instances can abort in the interpreter's
-    # teardown (glibc "corrupted double-linked list", seen before this benchmark existed):
-    # the figures are out, so leave without the teardown.
-    os._exit(0)
 
 
 if __name__ == "__main__":
