@@ -162,9 +162,9 @@ class Field:
             return f"must be {what} {'<' if self.max_open else '<='} {fmt(hi)}"
         return f"must be {what}" + (f" ({unit})" if unit else "")
 
-    def _ok(self, v, scale: float) -> bool:
+    def _ok(self, v, scale: float, slack: float = 0.0) -> bool:
         if self.type == "RealList":
-            return isinstance(v, (tuple, list)) and all(self._ok_number(x, scale) for x in v)
+            return isinstance(v, (tuple, list)) and all(self._ok_number(x, scale, slack) for x in v)
         if self.type == "String":
             return isinstance(v, str) and (not self.choices or v in self.choices)
         if isinstance(v, bool):
@@ -174,16 +174,17 @@ class Field:
                 return False
         elif not (isinstance(v, (int, float)) or type(v).__name__.startswith("float")):
             return False
-        return self._ok_number(v, scale)
+        return self._ok_number(v, scale, slack)
 
-    def _ok_number(self, v, scale: float) -> bool:
+    def _ok_number(self, v, scale: float, slack: float = 0.0) -> bool:
         if isinstance(v, bool) or not (isinstance(v, (int, float)) or type(v).__name__[:3] in ("int", "flo")):
             return False
         x = float(v) * scale
         if not math.isfinite(x) and not (self.allow_inf and x == math.inf):
             return False
-        # a relative slack of 1e-12 so a value converted from the file's unit is not refused
-        tol = 1e-12 * max(abs(x), 1e-300)
+        # exact in SI (FMU values, library objects: the declared range is the enforced one);
+        # from a file, a relative slack so a value at a bound survives the unit conversion
+        tol = slack * abs(x)
         if self.min is not None and (x < self.min - tol or (self.min_open and x <= self.min)):
             return False
         if self.max is not None and (x > self.max + tol or (self.max_open and x >= self.max)):
@@ -219,7 +220,7 @@ class Field:
         return self._one_from_file(raw, name)
 
     def _one_from_file(self, raw, name: str):
-        if not self._ok(raw, self.scale):
+        if not self._ok(raw, self.scale, 1e-12):
             raise ParameterError(name, raw, self.allowed(in_file=True))
         if self.type == "Real":
             return float(raw) * self.scale
@@ -237,11 +238,20 @@ class Field:
             return self.example
         return self.default
 
+    # FMI's min and max are inclusive: an open bound is declared as the nearest double inside
+    # it, so the declared range is exactly the enforced one (issue 11)
     @property
     def fmu_min(self):
         if self.min is None:
             return None
-        return self.min if self.none_as is None else min(self.min, self.none_as)
+        lo = math.nextafter(self.min, math.inf) if self.min_open else self.min
+        return lo if self.none_as is None else min(lo, self.none_as)
+
+    @property
+    def fmu_max(self):
+        if self.max is None:
+            return None
+        return math.nextafter(self.max, -math.inf) if self.max_open else self.max
 
     def to_fmu(self, value):
         """The FMU value of a library value (None -> ``none_as``)."""

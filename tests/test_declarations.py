@@ -6,6 +6,7 @@ GearMesh FMU variables and their ranges, the FMU parameter mapping, and docs/par
 """
 
 import dataclasses
+import math
 import sys
 from pathlib import Path
 
@@ -54,7 +55,7 @@ def test_gearmesh_fault_variables_are_the_declarations(gearmesh_vars):
     for i in range(FAULT_SLOTS):
         for name, (fld, kinds) in fault_fields().items():
             v = gearmesh_vars[f"fault[{i}].{name}"]
-            assert (v.type, v.unit, v.max) == (fld.type, fld.unit, fld.max)
+            assert (v.type, v.unit, v.max) == (fld.type, fld.unit, fld.fmu_max)
             assert v.min == fld.fmu_min
             assert v.start == fld.fmu_start
             assert fld.description in v.description and all(k in v.description for k in kinds)
@@ -165,7 +166,7 @@ def test_fmu_parameters_are_the_component_declarations(kind, fields):
             assert f.name not in variables  # a table column no FMU carries
             continue
         v = variables[f.fmu]
-        assert (v.causality, v.type, v.unit, v.min, v.max) == ("parameter", f.type, f.unit, f.fmu_min, f.max), f.name
+        assert (v.causality, v.type, v.unit, v.min, v.max) == ("parameter", f.type, f.unit, f.fmu_min, f.fmu_max), f.name
         assert v.description.startswith(f.description) or f.description in v.description, f.name
 
 
@@ -214,7 +215,7 @@ def test_gearmesh_pair_variables_are_the_declarations(gearmesh_vars):
         names = [f"{g}.{f.fmu}" for g in ("pinion", "gear")] if f.per_gear else [f.fmu]
         for n in names:
             v = gearmesh_vars[n]
-            assert (v.type, v.unit, v.min, v.max) == (f.type, f.unit, f.fmu_min, f.max), n
+            assert (v.type, v.unit, v.min, v.max) == (f.type, f.unit, f.fmu_min, f.fmu_max), n
             assert v.description.startswith(f.description), n
 
 
@@ -259,3 +260,30 @@ def test_pair_ranges_are_enforced_as_declared(fld):
         names = [fld.name] + [a for a, n in ALIASES.items() if n == fld.name]
         with pytest.raises(ValueError, match="|".join(names)):  # refused for this field's range
             build_pair(table)
+
+
+def _all_fields():
+    from gearcore.stiffness.faults import FAULT_TYPES as kinds
+
+    out = {}
+    for group in ([c.FIELDS for c in kinds.values()] + [C.TorqueLaw.FIELDS, C.Motor.FIELDS, C.Shaft.FIELDS,
+                  C.Bearing.FIELDS, C.GearStage.FIELDS, PAIR_FIELDS, Material.FIELDS, TABLE_FIELDS, (SLICES,)]):
+        for f in group:
+            out[(f.name, f.fmu, id(f))] = f
+    return [f for f in out.values() if f.fmu and f.type in ("Real", "Integer")]
+
+
+@pytest.mark.parametrize("f", _all_fields(), ids=lambda f: f.fmu)
+def test_fmu_declared_bounds_are_exactly_the_enforced_ones(f):
+    """An FMU value at a declared min or max is accepted and the next double (or integer)
+    outside it refused: FMI's inclusive bounds carry the open ones exactly (issue 11)."""
+    step = (lambda x, d: x + d) if f.type == "Integer" else (lambda x, d: math.nextafter(x, d * math.inf))
+    for bound, outward in ((f.fmu_min, -1), (f.fmu_max, +1)):
+        if bound is None:
+            continue
+        f.check(f.from_fmu(bound))
+        beyond = step(bound, outward)
+        if f.inf_as is not None and beyond >= f.inf_as:
+            continue  # stands for "no limit"
+        with pytest.raises(ValueError):
+            f.check(f.from_fmu(beyond))

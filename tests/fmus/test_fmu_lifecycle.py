@@ -234,7 +234,7 @@ def test_fmu_state_is_legal_right_after_instantiation_and_on_a_fresh_instance(sl
 @pytest.mark.parametrize("kind, values, bad, text", [
     ("GearMesh", SPUR, {"fault[0].tooth": -1}, "fault[0].tooth = -1: must lie in [0, inf]"),
     ("GearMesh", SPUR, {"slices": 5000}, "slices = 5000: must lie in [0, 2000]"),
-    ("Shaft", START["Shaft"], {"stiffness": -1.0}, "stiffness = -1.0: must lie in [0.0, inf]"),
+    ("Shaft", START["Shaft"], {"stiffness": -1.0}, "stiffness = -1.0: must lie in (0.0, inf]"),
 ], ids=["tooth", "slices", "stiffness"])
 def test_declared_parameter_ranges_are_enforced(slave, kind, values, bad, text):
     s = slave(kind)

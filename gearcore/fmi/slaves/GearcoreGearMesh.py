@@ -44,7 +44,7 @@ def _fault_vars(i):
     return (kind, *[Var(f"{f}.{fld.name}", PARAMETER, fld.type, fld.fmu_start, fld.unit,
                         fld.description + (f" (FMI {fld.none_as:g}: none)" if fld.none_as is not None else "")
                         + (f"; {' | '.join(fld.choices)}" if fld.choices else "")
-                        + f" [{', '.join(kinds)}]", fld.fmu_min, fld.max)
+                        + f" [{', '.join(kinds)}]", fld.fmu_min, fld.fmu_max)
                     for fld, kinds in fault_fields().values()])
 
 

@@ -156,11 +156,31 @@ FAILED = Var("failed", OUTPUT, "Boolean", False, "1",
 _SHARED: dict = {}
 
 
+def range_text(lo, hi) -> str:
+    """A declared range for people: an open bound, declared as the nearest double inside it
+    (gearcore.fields.Field.fmu_min), reads as the bound it excludes: "(0.0, 0.5)"."""
+    def near(x, toward):
+        y = math.nextafter(x, toward)
+        return y if len(repr(y)) < len(repr(x)) else None
+
+    if lo is None:
+        left = "[-inf"
+    else:
+        o = near(lo, -math.inf) if isinstance(lo, float) else None
+        left = f"({o}" if o is not None else f"[{lo}"
+    if hi is None:
+        right = "inf]"
+    else:
+        o = near(hi, math.inf) if isinstance(hi, float) else None
+        right = f"{o})" if o is not None else f"{hi}]"
+    return f"{left}, {right}"
+
+
 def field_var(fld, start=None, prefix: str = "", description: str | None = None) -> Var:
     """The FMU parameter of a declared field (gearcore.fields.Field): name, type, SI unit,
     range and description all from the declaration; ``start`` overrides its start value."""
     return Var(prefix + fld.fmu, PARAMETER, fld.type, fld.fmu_start if start is None else start,
-               fld.unit, description or fld.description, fld.fmu_min, fld.max)
+               fld.unit, description or fld.description, fld.fmu_min, fld.fmu_max)
 
 
 def field_kwargs(values, fields, prefix: str = "") -> dict:
@@ -436,10 +456,8 @@ class GearcoreSlave(Fmi2Slave):
             if not ok:
                 raise ValueError(f"{v.name} = {x!r}: must be a finite {'integer' if v.type == 'Integer' else 'number'}")
             if (v.min is not None and x < v.min) or (v.max is not None and x > v.max):
-                lo = "-inf" if v.min is None else v.min
-                hi = "inf" if v.max is None else v.max
                 unit = "" if v.unit == "1" else f" {v.unit}"
-                raise ValueError(f"{v.name} = {x!r}: must lie in [{lo}, {hi}]{unit}")
+                raise ValueError(f"{v.name} = {x!r}: must lie in {range_text(v.min, v.max)}{unit}")
 
     # --- for subclasses ------------------------------------------------------------------
     def build(self):
