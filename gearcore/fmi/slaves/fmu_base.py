@@ -660,10 +660,9 @@ def coupling_warnings(slave, ports, far_names):
 
 
 # --- rotor bodies (Motor and Load FMUs) --------------------------------------------------
-# Shared by the Motor and Load slaves, which call these functions from methods defined in
-# their own modules.  (That was needed while pythonfmu 0.7 re-executed the slave scripts
-# themselves: a slave class without methods of its own crashed the host at its second
-# instantiation.  The entry script, slave_entry, removed the cause; the layout stays.)
+# One base for both slaves.  (While pythonfmu 0.7 re-executed the slave scripts themselves,
+# a slave class without methods of its own crashed the host at its second instantiation;
+# the entry script, slave_entry, removed that cause.)
 
 #: The FMU offers no "curve" law: a torque-speed table has no place among scalar parameters.
 LAWS = "constant_torque | speed_control | induction | polynomial"
@@ -688,56 +687,58 @@ def rotor_variables(inertia, law, torque, speed, role):
     )
 
 
-def rotor_build(self):
-    try:
-        import numpy as np
+class RotorSlave(GearcoreSlave):
+    """A rotor body FMU (Motor, Load): J w' = SIGN T_law(w) + tau_shaft (gearcore RotorModel);
+    a subclass gives its VARIABLES (:func:`rotor_variables`) and SIGN."""
 
-        from gearcore.dynamics.coupled import RotorModel
-    except ImportError as exc:
-        require_packages(exc)
+    SIGN = 1.0
 
-    v = self.values
-    self.require(v["law"] != "curve", "law", v["law"],
-                 f"the FMU offers {LAWS} (a torque-speed curve has no table input here)")
-    try:
-        law = TorqueLaw(**field_kwargs(v, TorqueLaw.FIELDS))
-        ROTOR_INERTIA.check(v["inertia"])
-    except ValueError as exc:
-        raise ValueError(fmi_names(str(exc), TorqueLaw.FIELDS)) from None
-    self.body = RotorModel(v["inertia"], law, self.SIGN)
-    self.body.set_state([v["flange.phi_start"]], [v["flange.w_start"]])
-    self._f, self._k, self._c = np.zeros(1), np.zeros(1), np.zeros(1)
-    self._anchor = np.zeros((1, 4))
-    self._warned = False
-    read_ports(v, (_ROTOR_PORT,), self._f, self._k, self._c, self._anchor)
-    self.body.couple(self._f, self._k, self._c, self._anchor)
-    self.body.set_sensor(v["sensor_cutoff"])
+    def build(self):
+        try:
+            import numpy as np
 
+            from gearcore.dynamics.coupled import RotorModel
+        except ImportError as exc:
+            require_packages(exc)
 
-def rotor_step(self, t, h):
-    if not self._warned:
-        self._warned = True
-        coupling_warnings(self, [_ROTOR_PORT], ["flange phi, w, a, t"])
-    read_ports(self.values, (_ROTOR_PORT,), self._f, self._k, self._c, self._anchor)
-    self.body.advance(h, self._f, self._k, self._c, self._anchor)
+        v = self.values
+        self.require(v["law"] != "curve", "law", v["law"],
+                     f"the FMU offers {LAWS} (a torque-speed curve has no table input here)")
+        try:
+            law = TorqueLaw(**field_kwargs(v, TorqueLaw.FIELDS))
+            ROTOR_INERTIA.check(v["inertia"])
+        except ValueError as exc:
+            raise ValueError(fmi_names(str(exc), TorqueLaw.FIELDS)) from None
+        self.body = RotorModel(v["inertia"], law, self.SIGN)
+        self.body.set_state([v["flange.phi_start"]], [v["flange.w_start"]])
+        self._f, self._k, self._c = np.zeros(1), np.zeros(1), np.zeros(1)
+        self._anchor = np.zeros((1, 4))
+        self._warned = False
+        read_ports(v, (_ROTOR_PORT,), self._f, self._k, self._c, self._anchor)
+        self.body.couple(self._f, self._k, self._c, self._anchor)
+        self.body.set_sensor(v["sensor_cutoff"])
 
+    def step(self, t, h):
+        if not self._warned:
+            self._warned = True
+            coupling_warnings(self, [_ROTOR_PORT], ["flange phi, w, a, t"])
+        read_ports(self.values, (_ROTOR_PORT,), self._f, self._k, self._c, self._anchor)
+        self.body.advance(h, self._f, self._k, self._c, self._anchor)
 
-def rotor_update_outputs(self):
-    v = self.values
-    b = self.body
-    v["flange.phi"], v["flange.w"] = float(b.q[0]), float(b.v[0])
-    v["flange.a"] = float(b.acceleration[0])
-    v["flange.t"] = b.time
-    v["flange.tau_coupling"] = b.coupling_force(0)
-    sens = b.sensor
-    v["flange.w_measured"] = float(sens.y[0, 1])
-    v["flange.a_measured"] = float(sens.acc[0, 0])
-    v["law_torque"] = float(sens.src[0, 0])
+    def update_outputs(self):
+        v = self.values
+        b = self.body
+        v["flange.phi"], v["flange.w"] = float(b.q[0]), float(b.v[0])
+        v["flange.a"] = float(b.acceleration[0])
+        v["flange.t"] = b.time
+        v["flange.tau_coupling"] = b.coupling_force(0)
+        sens = b.sensor
+        v["flange.w_measured"] = float(sens.y[0, 1])
+        v["flange.a_measured"] = float(sens.acc[0, 0])
+        v["law_torque"] = float(sens.src[0, 0])
 
+    def internal_state(self):
+        return {"model": self.body.snapshot()}
 
-def rotor_internal_state(self):
-    return {"model": self.body.snapshot()}
-
-
-def rotor_restore_internal_state(self, s):
-    self.body.restore(s["model"])
+    def restore_internal_state(self, s):
+        self.body.restore(s["model"])
