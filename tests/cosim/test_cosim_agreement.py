@@ -20,19 +20,11 @@ import pytest
 
 from gearcore.dynamics.description import load_description
 from gearcore.dynamics.reference import ReferenceModel
-from gearcore.fmi.build import build_all
 from gearcore.fmi.master import CoSimulation
 from gearcore.signals import amplitude_spectrum, peak_near
 
 SYSTEMS = Path(__file__).resolve().parents[2] / "system_models"
 FS = 25600.0
-
-
-@pytest.fixture(scope="module")
-def fmu_dir(tmp_path_factory):
-    out = tmp_path_factory.mktemp("fmus")
-    build_all(out)
-    return out
 
 
 @functools.lru_cache(maxsize=None)

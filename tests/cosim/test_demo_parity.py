@@ -21,18 +21,10 @@ import pytest
 
 from gearcore.analysis import result_signature
 from gearcore.cli import _signature_table
-from gearcore.fmi.build import build_all
 from gearcore.scenario import run_scenario
 
 DURATION = 0.5
 SIGNALS = ("stage2.pinion.y_acceleration_m_per_s2", "stage1.dte_m", "stage2.dte_m", "stage2.force_N")
-
-
-@pytest.fixture(scope="module")
-def fmu_dir(tmp_path_factory):
-    out = tmp_path_factory.mktemp("fmus")
-    build_all(out)
-    return out
 
 
 @functools.lru_cache(maxsize=None)
