@@ -24,6 +24,7 @@ gearcore.errors.ParameterError: fault[0].depth_mm = -1: must be a number > 0 mm
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 from .errors import ParameterError
@@ -163,21 +164,18 @@ class Field:
         return f"must be {what}" + (f" ({unit})" if unit else "")
 
     def _ok(self, v, scale: float, slack: float = 0.0) -> bool:
-        if self.type == "RealList":
-            return isinstance(v, (tuple, list)) and all(self._ok_number(x, scale, slack) for x in v)
         if self.type == "String":
             return isinstance(v, str) and (not self.choices or v in self.choices)
-        if isinstance(v, bool):
-            return False
-        if self.type == "Integer":
-            if not (isinstance(v, int) or type(v).__name__.startswith("int")):
-                return False
-        elif not (isinstance(v, (int, float)) or type(v).__name__.startswith("float")):
+        if self.type == "RealList":
+            return isinstance(v, (tuple, list)) and all(self._ok_number(x, scale, slack) for x in v)
+        if self.type == "Integer" and not isinstance(v, numbers.Integral):
             return False
         return self._ok_number(v, scale, slack)
 
     def _ok_number(self, v, scale: float, slack: float = 0.0) -> bool:
-        if isinstance(v, bool) or not (isinstance(v, (int, float)) or type(v).__name__[:3] in ("int", "flo")):
+        # numbers.Real admits numpy's scalars too (they register with the ABCs) without
+        # importing numpy here; a bool is not a number for a parameter
+        if isinstance(v, bool) or not isinstance(v, numbers.Real):
             return False
         x = float(v) * scale
         if not math.isfinite(x) and not (self.allow_inf and x == math.inf):

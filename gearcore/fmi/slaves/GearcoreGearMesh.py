@@ -146,7 +146,8 @@ class GearcoreGearMesh(GearcoreSlave):
             if not os.path.isabs(path) and self.resources:
                 path = os.path.join(self.resources, path)
             try:
-                faults.append(TabulatedStiffness.from_csv(path, **{f.name: v[f.fmu] for f in TABLE_FIELDS[1:]}))
+                faults.append(TabulatedStiffness.from_csv(path, **{f.name: v[f.fmu] for f in TABLE_FIELDS
+                                                                      if f.name != "path"}))
             except ValueError as exc:
                 raise ValueError(f"table.{exc}") from None
             slots.append(None)
