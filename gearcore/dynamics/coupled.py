@@ -22,6 +22,7 @@ mode, zeta ~ 3e-3 at h w = 0.72 for equal inertias, and is stable to h w ~ 1.5.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -41,6 +42,21 @@ MAX_SUBSTEPS = 20000
 _HW = 0.3
 #: Relative slack on the step limit: 1e-3 s computed as 1.0000000000000009e-3 is accepted.
 _STEP_SLACK = 1e-9
+
+
+class Ports(NamedTuple):
+    """The port couplings of a :class:`CoupledModel`, one entry (row) per DOF: views of its
+    kernel's arrays, written in place between steps."""
+
+    #: Explicit outside force or torque, held over a step (N, N.m).
+    force: np.ndarray
+    #: Stiffness of the compliance at the DOF (N/m, N.m/rad); 0 where there is none.
+    stiffness: np.ndarray
+    #: Damping of the compliance (N.s/m, N.m.s/rad).
+    damping: np.ndarray
+    #: Far end of the compliance: rows ``[t_f, q_f, v_f, a_f]`` (s, position, velocity,
+    #: acceleration); zero rows for a fixed support.
+    anchor: np.ndarray
 
 
 class CoupledModel:
@@ -76,6 +92,8 @@ class CoupledModel:
                               for _, law, _, d in sources] + [0.0])
         self.y = np.zeros(2 * n + self.kernel.n_controller + 3)
         self.time = 0.0
+        kr = self.kernel
+        self._ports = Ports(kr.s_par[self.law_sources:, 0], kr.spr_k, kr.spr_c, kr.spr_anchor)
         self._rec = Recording(self.kernel, 1)      # raw outputs now (the coupling signals)
         self._sensor = Recording(self.kernel, 1)   # the same through the sensor filter
         self.sensor_cutoff = 0.0
@@ -126,15 +144,21 @@ class CoupledModel:
         for a, b in zip(self._sensor.view(0), self._rec.view(0)):
             a[:] = b
 
+    @property
+    def ports(self) -> "Ports":
+        """The port couplings in place: views of the kernel's arrays, to be written between
+        steps and then used by :meth:`advance_ports` (the FMUs' path: no copies)."""
+        return self._ports
+
     def coupling_force(self, i: int) -> float:
         """Force (torque) the outside puts on DOF ``i`` now: compliance plus explicit, N (N.m)."""
-        # Python floats (the same IEEE operations in the same order as with numpy scalars, at
-        # a fraction of their cost: called for every rotation at every FMU step)
+        # Python floats (the same IEEE operations in the same order as the kernel's, at a
+        # fraction of numpy scalars' cost: called for every rotation at every FMU step)
         kr = self.kernel
-        t_ref, a0, a1, a2 = kr.spr_anchor[i].tolist()
+        t_ref, q, v, a = kr.spr_anchor[i].tolist()
         s = self.time - t_ref
-        dx = self.y.item(i) - (a0 + s * (a1 + s * a2))
-        dv = self.y.item(self.n + i) - (a1 + 2.0 * s * a2)
+        dx = self.y.item(i) - (q + s * (v + s * (0.5 * a)))
+        dv = self.y.item(self.n + i) - (v + s * a)
         return -(kr.spr_k.item(i) * dx + kr.spr_c.item(i) * dv) + kr.s_par.item(self.law_sources + i, 0)
 
     def snapshot(self) -> list:
@@ -215,21 +239,20 @@ class CoupledModel:
             raise StepRefused(f"communication step = {step!r} s: must lie in (0, {self.max_step:g}] s")
 
     def _set_coupling(self, force, stiffness, damping, anchor) -> None:
-        kr = self.kernel
-        kr.spr_k[:] = 0.0 if stiffness is None else stiffness
-        kr.spr_c[:] = 0.0 if damping is None else damping
-        if anchor is None:
-            kr.spr_anchor[:] = 0.0
-        else:
-            a = np.asarray(anchor, dtype=float)
-            kr.spr_anchor[:, :3] = a[:, :3]
-            kr.spr_anchor[:, 3] = 0.5 * a[:, 3]
-        kr.s_par[self.law_sources:, 0] = 0.0 if force is None else force  # p1 (the ramp) stays 0
+        p = self._ports
+        p.stiffness[:] = 0.0 if stiffness is None else stiffness
+        p.damping[:] = 0.0 if damping is None else damping
+        p.anchor[:] = 0.0 if anchor is None else anchor
+        p.force[:] = 0.0 if force is None else force  # the ramp's slope p1 stays 0
 
     def couple(self, force=None, stiffness=None, damping=None, anchor=None) -> None:
         """Put the port couplings in place without stepping (outputs then include them):
         arguments as :meth:`advance`."""
         self._set_coupling(force, stiffness, damping, anchor)
+        self._evaluate()
+
+    def couple_ports(self) -> None:
+        """Outputs under the couplings written into :attr:`ports`, without stepping."""
         self._evaluate()
 
     def advance(self, step: float, force=None, stiffness=None, damping=None, anchor=None) -> None:
@@ -249,12 +272,19 @@ class CoupledModel:
             velocity, acceleration); zero rows for a fixed support.
         """
         self.check_step(step)
-        kr = self.kernel
         k = np.zeros(self.n) if stiffness is None else np.asarray(stiffness, dtype=float)
         c = np.zeros(self.n) if damping is None else np.asarray(damping, dtype=float)
-        sub = self.substeps(step, k, c)
-        y0 = self.y.copy()
+        self.substeps(step, k, c)  # a refused step leaves the couplings as they were
         self._set_coupling(force, k, c, anchor)
+        self.advance_ports(step)
+
+    def advance_ports(self, step: float) -> None:
+        """Integrate over ``step`` seconds under the couplings written into :attr:`ports`
+        (as :meth:`advance`, which writes them from its arguments)."""
+        self.check_step(step)
+        kr = self.kernel
+        sub = self.substeps(step, kr.spr_k, kr.spr_c)
+        y0 = self.y.copy()
         h = step / sub
         if self.sensor_cutoff and (self._sos_h is None or abs(h - self._sos_h) > 1e-9 * h):
             from .kernel import sensor_sos

@@ -20,7 +20,7 @@ from pathlib import Path
 import numba as nb
 import numpy as np
 
-from .laws import mesh_force, periodic_lookup, spring_damper, torque_law
+from .laws import LAW_CURVE, curve_torque, mesh_force, periodic_lookup, spring_damper, torque_law
 
 
 def _invalidate_stale_cache() -> None:
@@ -83,68 +83,110 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
     samples and a status code.
 
     A spring with no second end (``spr_j = -1``) is tied to an anchor that moves as
-    ``a0 + a1 s + a2 s^2``, ``s = t - t_ref`` (``spr_anchor`` rows ``[t_ref, a0, a1, a2]``):
+    ``q + v s + a s^2 / 2``, ``s = t - t_ref`` (``spr_anchor`` rows ``[t_ref, q, v, a]``):
     zero for a bearing or a fixed support, the far end's extrapolated motion when the
     spring is a compliance cut between two co-simulated bodies (docs/architecture.md,
     "Coupling").
     """
+    # One loop over every right-hand-side evaluation, with the right-hand side written out
+    # once in its body: no inner function and no array argument on the hot path.  An inner
+    # function (a closure over the model's ~40 arrays) cost an atomic incref and decref of
+    # every captured array at every call, 3/4 of the whole kernel's time (issue 10: a
+    # one-DOF rotor took 0.65 us per RK4 step).
     ns = y.shape[0]
-    k1 = np.empty(ns)
-    k2 = np.empty(ns)
-    k3 = np.empty(ns)
-    k4 = np.empty(ns)
+    kk = np.empty((4, ns))          # RK4 stages; row 0 is also the derivative at the state
     tmp = np.empty(ns)
     nm = m_idx.shape[0]
     mo = np.empty((nm, 4))
     so = np.empty(s_dof.shape[0])
-    fw = np.empty(n)
+    f = np.empty(n)
+    nq = ns - 3                      # positions, velocities, controller states
+    ne = nq                          # the three energy integrals follow
+    nsrc = s_dof.shape[0]
+    nsec = f_sos.shape[0]
+    chan = np.empty(nq + n + 5 * nm + nsrc)
+    na = m_idx.shape[1]
 
-    # The right-hand side is an inner function: numba inlines it, so the hot path passes
-    # no arrays (passing ~30 arrays per call cost ~0.6 us in reference counting alone).
-    def rhs(t, y, dy, mesh_out, src_out, f):
-        q = y[:n]
-        qd = y[n:2 * n]
-        f[:] = 0.0
+    t = t0
+    te = t0
+    # evaluation 0 is the derivative at (t0, y); each sub-step then evaluates at its three
+    # intermediate points and at its end (the next sub-step's first stage and the outputs)
+    evaluations = 1 if sub == 0 else 1 + 4 * sub * n_out
+    done = 0                         # sub-steps completed
+    for e in range(evaluations):
+        if e == 0:
+            for i in range(ns):
+                tmp[i] = y[i]
+            dst = 0
+        else:
+            stage = (e - 1) % 4
+            if stage == 0:
+                for i in range(ns):
+                    tmp[i] = y[i] + 0.5 * h * kk[0, i]
+                te = t + 0.5 * h
+                dst = 1
+            elif stage == 1:
+                for i in range(ns):
+                    tmp[i] = y[i] + 0.5 * h * kk[1, i]
+                te = t + 0.5 * h
+                dst = 2
+            elif stage == 2:
+                for i in range(ns):
+                    tmp[i] = y[i] + h * kk[2, i]
+                te = t + h
+                dst = 3
+            else:
+                for i in range(ns):
+                    y[i] += h / 6.0 * (kk[0, i] + 2.0 * kk[1, i] + 2.0 * kk[2, i] + kk[3, i])
+                t += h
+                te = t
+                for i in range(ns):
+                    tmp[i] = y[i]
+                dst = 0
+
+        # --- right-hand side at (te, tmp) into kk[dst]; mesh and source outputs into mo, so
+        for i in range(n):
+            f[i] = 0.0
         p_diss = 0.0
         p_exc = 0.0
         p_src = 0.0
-        for e in range(spr_i.shape[0]):
-            i = spr_i[e]
-            j = spr_j[e]
-            dx = q[i]
-            dv = qd[i]
+        for s in range(spr_i.shape[0]):
+            i = spr_i[s]
+            j = spr_j[s]
+            dx = tmp[i]
+            dv = tmp[n + i]
             if j >= 0:
-                dx -= q[j]
-                dv -= qd[j]
+                dx -= tmp[j]
+                dv -= tmp[n + j]
             else:
-                sa = t - spr_anchor[e, 0]
-                dx -= spr_anchor[e, 1] + sa * (spr_anchor[e, 2] + sa * spr_anchor[e, 3])
-                dv -= spr_anchor[e, 2] + 2.0 * sa * spr_anchor[e, 3]
-            force = spring_damper(spr_k[e], spr_c[e], dx, dv)
+                sa = te - spr_anchor[s, 0]
+                dx -= spr_anchor[s, 1] + sa * (spr_anchor[s, 2] + sa * (0.5 * spr_anchor[s, 3]))
+                dv -= spr_anchor[s, 2] + sa * spr_anchor[s, 3]
+            force = spring_damper(spr_k[s], spr_c[s], dx, dv)
             f[i] -= force
             if j >= 0:
                 f[j] += force
-            p_diss += spr_c[e] * dv * dv
-        for m in range(m_idx.shape[0]):
+            p_diss += spr_c[s] * dv * dv
+        for m in range(nm):
             lam = 0.0
             lamd = 0.0
-            for a in range(m_idx.shape[1]):
+            for a in range(na):
                 d = m_idx[m, a]
                 if d >= 0:
-                    lam += m_coef[m, a] * q[d]
-                    lamd += m_coef[m, a] * qd[d]
-            theta = q[m_ang[m]]
-            omega = qd[m_ang[m]]
+                    lam += m_coef[m, a] * tmp[d]
+                    lamd += m_coef[m, a] * tmp[n + d]
+            theta = tmp[m_ang[m]]
+            omega = tmp[n + m_ang[m]]
             ev, evd, _ = _te(m_te[m, 0], m_te[m, 1], m_te[m, 2], theta, omega, 0.0)
             lam -= ev
             lamd -= evd
-            km, slope = periodic_lookup(m_tab[m, :m_n[m]], m_period[m], theta)
+            km, slope = periodic_lookup(m_tab, m, m_n[m], m_period[m], theta)
             if m_damp_mode[m] == 1:
                 cm = m_damp[m] * km
             else:
                 cm = m_damp[m]
             force = mesh_force(km, cm, lam, lamd, m_b[m])
-            for a in range(m_idx.shape[1]):
+            for a in range(na):
                 d = m_idx[m, a]
                 if d >= 0:
                     f[d] -= force * m_coef[m, a]
@@ -155,102 +197,42 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
             p_diss += damp_force * lamd
             p_exc += 0.5 * slope * omega * fl * fl - force * evd
             if m_fric[m] > 0.0:
-                a1, _ = periodic_lookup(m_arm1[m, :m_n[m]], m_period[m], theta)
-                a2, _ = periodic_lookup(m_arm2[m, :m_n[m]], m_period[m], theta)
+                a1, _ = periodic_lookup(m_arm1, m, m_n[m], m_period[m], theta)
+                a2, _ = periodic_lookup(m_arm2, m, m_n[m], m_period[m], theta)
                 tp = -m_fric[m] * force * a1
                 tg = m_fric[m] * force * a2
                 f[m_rotp[m]] += tp
                 f[m_rotg[m]] += tg
-                p_diss -= tp * qd[m_rotp[m]] + tg * qd[m_rotg[m]]
-            mesh_out[m, 0] = lam
-            mesh_out[m, 1] = force
-            mesh_out[m, 2] = km
-            mesh_out[m, 3] = lamd
-        nc = 0
-        for s in range(s_dof.shape[0]):
+                p_diss -= tp * tmp[n + m_rotp[m]] + tg * tmp[n + m_rotg[m]]
+            mo[m, 0] = lam
+            mo[m, 1] = force
+            mo[m, 2] = km
+            mo[m, 3] = lamd
+        for s in range(nsrc):
             d = s_dof[s]
             st = s_state[s]
-            integ = y[2 * n + st] if st >= 0 else 0.0
-            tq, di = torque_law(s_code[s], s_par[s], s_cw[s], s_ct[s], qd[d], integ, t)
+            integ = tmp[2 * n + st] if st >= 0 else 0.0
+            if s_code[s] == LAW_CURVE:  # its table's slices are counted references: not on the common path
+                tq, di = curve_torque(s_cw[s], s_ct[s], tmp[n + d]), 0.0
+            else:
+                tq, di = torque_law(s_code[s], (s_par[s, 0], s_par[s, 1], s_par[s, 2], s_par[s, 3],
+                                                s_par[s, 4], s_par[s, 5]), tmp[n + d], integ, te)
             f[d] += s_sign[s] * tq
-            p_src += s_sign[s] * tq * qd[d]
-            src_out[s] = tq
+            p_src += s_sign[s] * tq * tmp[n + d]
+            so[s] = tq
             if st >= 0:
-                dy[2 * n + st] = di
-                nc += 1
+                kk[dst, 2 * n + st] = di
         for i in range(n):
-            dy[i] = qd[i]
-            dy[n + i] = f[i] * inv_m[i]
-        ne = y.shape[0] - 3
-        dy[ne] = p_src
-        dy[ne + 1] = p_diss
-        dy[ne + 2] = p_exc
+            kk[dst, i] = tmp[n + i]
+            kk[dst, n + i] = f[i] * inv_m[i]
+        kk[dst, ne] = p_src
+        kk[dst, ne + 1] = p_diss
+        kk[dst, ne + 2] = p_exc
 
-    nq = ns - 3                      # positions, velocities, controller states
-    nsrc = s_dof.shape[0]
-    nsec = f_sos.shape[0]
-    chan = np.empty(nq + n + 5 * nm + nsrc)
-
-    def fill(t, y, chan):
-        # the recorded channels at (t, y), from k1, mo, so of rhs(t, y)
-        for i in range(nq):
-            chan[i] = y[i]
-        for i in range(n):
-            chan[nq + i] = k1[n + i]
-        base = nq + n
-        for m in range(nm):
-            # lambda_ddot = sum coef * q_ddot - e_ddot
-            acc = 0.0
-            for a in range(m_idx.shape[1]):
-                d = m_idx[m, a]
-                if d >= 0:
-                    acc += m_coef[m, a] * k1[n + d]
-            dang = m_ang[m]
-            _, _, edd = _te(m_te[m, 0], m_te[m, 1], m_te[m, 2], y[dang], y[n + dang], k1[n + dang])
-            for j in range(4):
-                chan[base + 5 * m + j] = mo[m, j]
-            chan[base + 5 * m + 4] = acc - edd
-        base += 5 * nm
-        for s in range(nsrc):
-            chan[base + s] = so[s]
-
-    def record(k, y, chan, out_y, out_acc, out_mesh, out_src):
-        for i in range(nq):
-            out_y[k, i] = chan[i]
-        for i in range(nq, ns):
-            out_y[k, i] = y[i]           # energy integrals: never filtered
-        for i in range(n):
-            out_acc[k, i] = chan[nq + i]
-        base = nq + n
-        for m in range(nm):
-            for j in range(5):
-                out_mesh[k, m, j] = chan[base + 5 * m + j]
-        base += 5 * nm
-        for s in range(nsrc):
-            out_src[k, s] = chan[base + s]
-
-    t = t0
-    rhs(t, y, k1, mo, so, fw)
-    if sub == 0:  # the outputs now, unfiltered, and nothing else
-        fill(t, y, chan)
-        record(0, y, chan, out_y, out_acc, out_mesh, out_src)
-        record(0, y, chan, raw_y, raw_acc, raw_mesh, raw_src)
-        return 1, STATUS_OK
-    for k in range(n_out):
-        for _ in range(sub):
-            for i in range(ns):
-                tmp[i] = y[i] + 0.5 * h * k1[i]
-            rhs(t + 0.5 * h, tmp, k2, mo, so, fw)
-            for i in range(ns):
-                tmp[i] = y[i] + 0.5 * h * k2[i]
-            rhs(t + 0.5 * h, tmp, k3, mo, so, fw)
-            for i in range(ns):
-                tmp[i] = y[i] + h * k3[i]
-            rhs(t + h, tmp, k4, mo, so, fw)
-            for i in range(ns):
-                y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            t += h
-            rhs(t, y, k1, mo, so, fw)    # k1 of the next sub-step, and the outputs at t
+        if dst != 0 or (e == 0 and sub != 0):
+            continue
+        if e > 0:
+            done += 1
             bad = False
             for i in range(ns):
                 if not math.isfinite(y[i]):
@@ -259,22 +241,68 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
                 if not (abs(mo[m, 0]) < lam_limit):
                     bad = True
             if bad:
-                return k, STATUS_DIVERGED
-            fill(t, y, chan)
-            # sensor model: causal low-pass over every sub-step (transposed direct form II
-            # biquads), so the samples carry no aliased content (docs/architecture.md)
-            for c in range(chan.shape[0]):
-                v = chan[c]
-                for q in range(nsec):
-                    yv = f_sos[q, 0] * v + f_z[c, q, 0]
-                    f_z[c, q, 0] = f_sos[q, 1] * v - f_sos[q, 4] * yv + f_z[c, q, 1]
-                    f_z[c, q, 1] = f_sos[q, 2] * v - f_sos[q, 5] * yv
-                    v = yv
-                chan[c] = v
-        record(k, y, chan, out_y, out_acc, out_mesh, out_src)
-    fill(t, y, chan)  # k1, mo, so hold the final state's values
-    record(0, y, chan, raw_y, raw_acc, raw_mesh, raw_src)
+                return (done - 1) // sub, STATUS_DIVERGED
+
+        # --- the recorded channels at (t, y), from kk[0], mo, so
+        for i in range(nq):
+            chan[i] = y[i]
+        for i in range(n):
+            chan[nq + i] = kk[0, n + i]
+        base = nq + n
+        for m in range(nm):
+            # lambda_ddot = sum coef * q_ddot - e_ddot
+            acc = 0.0
+            for a in range(na):
+                d = m_idx[m, a]
+                if d >= 0:
+                    acc += m_coef[m, a] * kk[0, n + d]
+            dang = m_ang[m]
+            _, _, edd = _te(m_te[m, 0], m_te[m, 1], m_te[m, 2], y[dang], y[n + dang], kk[0, n + dang])
+            for j in range(4):
+                chan[base + 5 * m + j] = mo[m, j]
+            chan[base + 5 * m + 4] = acc - edd
+        base += 5 * nm
+        for s in range(nsrc):
+            chan[base + s] = so[s]
+        if sub == 0:  # the outputs now, unfiltered, and nothing else
+            _record(0, y, chan, nq, n, nm, nsrc, out_y, out_acc, out_mesh, out_src)
+            _record(0, y, chan, nq, n, nm, nsrc, raw_y, raw_acc, raw_mesh, raw_src)
+            return 1, STATUS_OK
+        last = done == sub * n_out
+        if last:  # the final state's unfiltered outputs
+            _record(0, y, chan, nq, n, nm, nsrc, raw_y, raw_acc, raw_mesh, raw_src)
+        # sensor model: causal low-pass over every sub-step (transposed direct form II
+        # biquads), so the samples carry no aliased content (docs/architecture.md)
+        for c in range(chan.shape[0]):
+            v = chan[c]
+            for q in range(nsec):
+                yv = f_sos[q, 0] * v + f_z[c, q, 0]
+                f_z[c, q, 0] = f_sos[q, 1] * v - f_sos[q, 4] * yv + f_z[c, q, 1]
+                f_z[c, q, 1] = f_sos[q, 2] * v - f_sos[q, 5] * yv
+                v = yv
+            chan[c] = v
+        if done % sub == 0:
+            _record(done // sub - 1, y, chan, nq, n, nm, nsrc, out_y, out_acc, out_mesh, out_src)
     return n_out, STATUS_OK
+
+
+@nb.njit(**_JIT)
+def _record(k, y, chan, nq, n, nm, nsrc, out_y, out_acc, out_mesh, out_src):
+    """Row ``k`` of the output buffers from the channels (the energy integrals from ``y``)."""
+    ns = y.shape[0]
+    for i in range(nq):
+        out_y[k, i] = chan[i]
+    for i in range(nq, ns):
+        out_y[k, i] = y[i]           # energy integrals: never filtered
+    for i in range(n):
+        out_acc[k, i] = chan[nq + i]
+    base = nq + n
+    for m in range(nm):
+        for j in range(5):
+            out_mesh[k, m, j] = chan[base + 5 * m + j]
+    base += 5 * nm
+    for s in range(nsrc):
+        out_src[k, s] = chan[base + s]
 
 
 #: The arrays of a compiled model, in the order :func:`integrate` takes them.

@@ -58,12 +58,13 @@ def backlash(lam, b):
 
 
 @nb.njit(**_JIT)
-def periodic_lookup(table, period, angle):
+def periodic_lookup(tables, row, n, period, angle):
     """Linear interpolation in a table sampled uniformly over [0, period), periodic.
 
+    The table is ``tables[row, :n]`` (a row of the kernel's padded 2-D table, indexed in
+    place: a slice would cost an atomic reference count at every call).
     Returns ``(value, slope)`` with the slope d(value)/d(angle) of the segment.
     """
-    n = table.shape[0]
     step = period / n
     a = angle - period * math.floor(angle / period)
     pos = a / step
@@ -74,8 +75,8 @@ def periodic_lookup(table, period, angle):
     j = i + 1
     if j == n:
         j = 0
-    slope = (table[j] - table[i]) / step
-    return table[i] + f * (table[j] - table[i]), slope
+    slope = (tables[row, j] - tables[row, i]) / step
+    return tables[row, i] + f * (tables[row, j] - tables[row, i]), slope
 
 
 @nb.njit(**_JIT)
@@ -93,19 +94,19 @@ def mesh_force(k, c, lam, lam_dot, b):
 
 
 @nb.njit(**_JIT)
-def torque_law(code, p, curve_w, curve_t, w, integ, t):
+def torque_law(code, p, w, integ, t):
     """Torque of a motor or load law and the rate of its controller state.
 
     Parameters
     ----------
     code : int
-        One of the ``LAW_*`` codes.
-    p : array
-        Law parameters: constant (p0 torque); speed control (p0 reference speed, p1 Kp,
-        p2 feed-forward torque, p3 torque limit, p4 Ki); induction (p0 synchronous speed,
-        p1 breakdown torque, p2 breakdown slip); polynomial (p0, p1, p2).
-    curve_w, curve_t : array
-        Torque-speed table for ``LAW_CURVE``.
+        One of the ``LAW_*`` codes except ``LAW_CURVE`` (:func:`curve_torque`).
+    p : tuple of 6 floats
+        Law parameters (a tuple, not an array row: an array argument costs an atomic
+        reference count at every call of the kernel's right-hand side): constant (p0
+        torque); speed control (p0 reference speed, p1 Kp, p2 feed-forward torque, p3
+        torque limit, p4 Ki); induction (p0 synchronous speed, p1 breakdown torque, p2
+        breakdown slip); polynomial (p0, p1, p2); ramp (p0 + p1 t).
     w : float
         Speed of the flange, rad/s.
     integ : float
@@ -128,8 +129,6 @@ def torque_law(code, p, curve_w, curve_t, w, integ, t):
         if tq < -lim:
             return -lim, 0.0 if err < 0 else err
         return tq, err
-    if code == LAW_CURVE:
-        return np.interp(w, curve_w, curve_t), 0.0
     if code == LAW_INDUCTION:
         ws = p[0]
         s = (ws - w) / ws
@@ -141,3 +140,10 @@ def torque_law(code, p, curve_w, curve_t, w, integ, t):
         return p[0] + p[1] * t, 0.0
     # LAW_POLYNOMIAL
     return p[0] + p[1] * w + p[2] * w * abs(w), 0.0
+
+
+@nb.njit(**_JIT)
+def curve_torque(curve_w, curve_t, w):
+    """Torque of a ``LAW_CURVE`` law: the torque-speed table (speeds increasing) interpolated
+    linearly at ``w``, held constant outside it."""
+    return np.interp(w, curve_w, curve_t)

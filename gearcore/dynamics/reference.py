@@ -252,9 +252,11 @@ class ReferenceModel:
             d = self.s_dof[s]
             if d == motor and self.s_code[s] in (1,):
                 continue  # the speed-controlled motor supplies the reaction
-            from .laws import torque_law
-            tq, _ = torque_law.py_func(self.s_code[s], self.s_par[s], self.s_cw[s], self.s_ct[s],
-                                       speed[d], 0.0, 0.0)
+            from .laws import LAW_CURVE, curve_torque, torque_law
+            if self.s_code[s] == LAW_CURVE:
+                tq = curve_torque.py_func(self.s_cw[s], self.s_ct[s], speed[d])
+            else:
+                tq, _ = torque_law.py_func(self.s_code[s], tuple(self.s_par[s]), speed[d], 0.0, 0.0)
             src_torque[s] = tq
             if d != motor:
                 F[d] += self.s_sign[s] * tq

@@ -191,12 +191,9 @@ class GearcoreGearMesh(GearcoreSlave):
                                         None, None, None))
                 far.append("")
         self._far = far
-        n = self.model.n
-        self._f, self._k, self._c = np.zeros(n), np.zeros(n), np.zeros(n)
-        self._anchor = np.zeros((n, 4))
         self._warned = False
-        read_ports(v, self._ports, self._f, self._k, self._c, self._anchor)
-        self.model.couple(self._f, self._k, self._c, self._anchor)
+        read_ports(v, self._ports, *self.model.ports)
+        self.model.couple_ports()
         self.model.set_sensor(v["sensor_cutoff"])
 
     @staticmethod
@@ -215,8 +212,8 @@ class GearcoreGearMesh(GearcoreSlave):
         if not self._warned:
             self._warned = True
             coupling_warnings(self, self._ports, self._far)
-        read_ports(self.values, self._ports, self._f, self._k, self._c, self._anchor)
-        self.model.advance(h, self._f, self._k, self._c, self._anchor)
+        read_ports(self.values, self._ports, *self.model.ports)
+        self.model.advance_ports(h)
 
     def update_outputs(self):
         v = self.values

@@ -613,7 +613,8 @@ def measured_port_vars(p, what):
 
 
 def read_ports(values, ports, force, stiffness, damping, anchor):
-    """Fill the coupling arrays of a body's DOFs from the port inputs.
+    """Fill the coupling arrays of a body's DOFs from the port inputs (in place: the body
+    model's :attr:`~gearcore.dynamics.coupled.CoupledModel.ports`).
 
     ``ports`` holds per DOF the input names (f, c, d) of a translation or
     (tau, c, d, phi_far, w_far, a_far, t_far) of a rotation.
@@ -695,8 +696,6 @@ class RotorSlave(GearcoreSlave):
 
     def build(self):
         try:
-            import numpy as np
-
             from gearcore.dynamics.coupled import RotorModel
         except ImportError as exc:
             require_packages(exc)
@@ -711,19 +710,17 @@ class RotorSlave(GearcoreSlave):
             raise ValueError(fmi_names(str(exc), TorqueLaw.FIELDS)) from None
         self.body = RotorModel(v["inertia"], law, self.SIGN)
         self.body.set_state([v["flange.phi_start"]], [v["flange.w_start"]])
-        self._f, self._k, self._c = np.zeros(1), np.zeros(1), np.zeros(1)
-        self._anchor = np.zeros((1, 4))
         self._warned = False
-        read_ports(v, (_ROTOR_PORT,), self._f, self._k, self._c, self._anchor)
-        self.body.couple(self._f, self._k, self._c, self._anchor)
+        read_ports(v, (_ROTOR_PORT,), *self.body.ports)
+        self.body.couple_ports()
         self.body.set_sensor(v["sensor_cutoff"])
 
     def step(self, t, h):
         if not self._warned:
             self._warned = True
             coupling_warnings(self, [_ROTOR_PORT], ["flange phi, w, a, t"])
-        read_ports(self.values, (_ROTOR_PORT,), self._f, self._k, self._c, self._anchor)
-        self.body.advance(h, self._f, self._k, self._c, self._anchor)
+        read_ports(self.values, (_ROTOR_PORT,), *self.body.ports)
+        self.body.advance_ports(h)
 
     def update_outputs(self):
         v = self.values
