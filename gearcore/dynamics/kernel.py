@@ -76,8 +76,9 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
 
     Records, at the end of each interval, the state, the accelerations, the mesh quantities
     (lambda, F, k, lambda_dot, lambda_ddot) and the source torques, each passed through the
-    sensor filter (``f_sos`` second-order sections run at every sub-step, states ``f_z``
-    per recorded channel; no sections: plain samples).  ``sub = 0`` records the outputs of
+    sensor filter (``f_sos`` second-order sections run at every sub-step on the channel's
+    mean over the sub-step, states ``f_z`` per recorded channel, its last row the last two
+    means; no sections: plain samples).  ``sub = 0`` records the outputs of
     the current state, unfiltered, into row 0.  Stops early when the state stops being
     finite or a mesh deflection exceeds ``lam_limit``; returns the number of recorded
     samples and a status code.
@@ -106,6 +107,13 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
     nsec = f_sos.shape[0]
     chan = np.empty(nq + n + 5 * nm + nsrc)
     na = m_idx.shape[1]
+    # with the sensor filter on, it is fed each channel's mean over the sub-step (see below)
+    means = nsec > 0
+    y0 = np.empty(ns)
+    d0 = np.empty(ns)
+    mo0 = np.empty((nm, 4))
+    amo = np.empty((nm, 4))
+    aso = np.empty(nsrc)
 
     t = t0
     te = t0
@@ -121,6 +129,16 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
         else:
             stage = (e - 1) % 4
             if stage == 0:
+                if means:  # the sub-step's start, and its share of the RK4-weighted means
+                    for i in range(ns):
+                        y0[i] = y[i]
+                        d0[i] = kk[0, i]
+                    for m in range(nm):
+                        for j in range(4):
+                            mo0[m, j] = mo[m, j]
+                            amo[m, j] = mo[m, j] / 6.0
+                    for s in range(nsrc):
+                        aso[s] = so[s] / 6.0
                 for i in range(ns):
                     tmp[i] = y[i] + 0.5 * h * kk[0, i]
                 te = t + 0.5 * h
@@ -229,6 +247,13 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
         kk[dst, ne + 1] = p_diss
         kk[dst, ne + 2] = p_exc
 
+        if means and dst != 0:  # k2 and k3 weigh 1/3, k4 1/6
+            w = 1.0 / 6.0 if dst == 3 else 1.0 / 3.0
+            for m in range(nm):
+                for j in range(4):
+                    amo[m, j] += w * mo[m, j]
+            for s in range(nsrc):
+                aso[s] += w * so[s]
         if dst != 0 or (e == 0 and sub != 0):
             continue
         if e > 0:
@@ -271,6 +296,41 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
         last = done == sub * n_out
         if last:  # the final state's unfiltered outputs
             _record(0, y, chan, nq, n, nm, nsrc, raw_y, raw_acc, raw_mesh, raw_src)
+        if means:
+            # The sensor filter's input is each channel's mean over the sub-step, not its value
+            # at the end: a box pre-filter whose zeros at the multiples of the sub-step rate
+            # keep the content there (the stiffness table's kinks, a lost contact's jumps)
+            # from folding onto the spectrum when the filter samples at that rate
+            # (docs/architecture.md, "Sensor model").  Velocities and accelerations: exact
+            # (differences of the integrated state); positions and the deflection: cubic
+            # Hermite (exact to the RK4 order); forces, stiffness, torques: RK4's weights.
+            for i in range(n):
+                chan[i] = 0.5 * (y0[i] + y[i]) + h / 12.0 * (d0[i] - kk[0, i])
+                chan[n + i] = (y[i] - y0[i]) / h
+                chan[nq + i] = (y[n + i] - y0[n + i]) / h
+            for i in range(2 * n, nq):
+                chan[i] = 0.5 * (y0[i] + y[i]) + h / 12.0 * (d0[i] - kk[0, i])
+            base = nq + n
+            for m in range(nm):
+                chan[base + 5 * m] = 0.5 * (mo0[m, 0] + mo[m, 0]) + h / 12.0 * (mo0[m, 3] - mo[m, 3])
+                chan[base + 5 * m + 1] = amo[m, 1]
+                chan[base + 5 * m + 2] = amo[m, 2]
+                chan[base + 5 * m + 3] = (mo[m, 0] - mo0[m, 0]) / h
+                chan[base + 5 * m + 4] = (mo[m, 3] - mo0[m, 3]) / h
+            base += 5 * nm
+            for s in range(nsrc):
+                chan[base + s] = aso[s]
+            # A mean lags the sub-step's end by h/2, an h-dependent delay that moves FM4 of an
+            # impulsive signal by 3 % between 1.65 and 0.275 us.  11/6 M_n - 7/6 M_n-1 + 1/3
+            # M_n-2 is the value at the end to third order: with the box, gain 1 + O((w h)^3),
+            # 1e-6 at 4.2 kHz and 1.65 us (the box alone: -(w h)^2/24, 7.7e-5), and the box's
+            # zeros at the multiples of the sub-step rate stay.  M_n-1, M_n-2: the filter
+            # states' last row.
+            for c in range(chan.shape[0]):
+                v = chan[c]
+                chan[c] = 11.0 / 6.0 * v - 7.0 / 6.0 * f_z[c, nsec, 0] + f_z[c, nsec, 1] / 3.0
+                f_z[c, nsec, 1] = f_z[c, nsec, 0]
+                f_z[c, nsec, 0] = v
         # sensor model: causal low-pass over every sub-step (transposed direct form II
         # biquads), so the samples carry no aliased content (docs/architecture.md)
         for c in range(chan.shape[0]):
@@ -342,7 +402,7 @@ class Kernel:
         self.channels = 2 * arrays["n"] + n_ctrl + arrays["n"] + 5 * arrays["m_idx"].shape[0] \
             + arrays["s_dof"].shape[0]
         arrays.setdefault("f_sos", np.zeros((0, 6)))
-        arrays.setdefault("f_z", np.zeros((self.channels, max(1, arrays["f_sos"].shape[0]), 2)))
+        arrays.setdefault("f_z", np.zeros((self.channels, arrays["f_sos"].shape[0] + 1, 2)))
         missing = [f for f in KERNEL_FIELDS if f not in arrays]
         if missing:
             raise TypeError(f"Kernel needs {', '.join(missing)}")
@@ -357,9 +417,11 @@ class Kernel:
         with its states at rest at the channel values ``channels_now`` (a raw record)."""
         sos = np.zeros((0, 6)) if sos is None else np.ascontiguousarray(sos, dtype=float)
         self.f_sos = sos
-        self.f_z = np.zeros((self.channels, max(1, sos.shape[0]), 2))
+        # the states of each section, and one more row: each channel's last two sub-step means
+        self.f_z = np.zeros((self.channels, sos.shape[0] + 1, 2))
         if sos.shape[0] and channels_now is not None:
-            self.f_z[:] = steady_state(sos, channels_now)
+            self.f_z[:, :-1] = steady_state(sos, channels_now)
+            self.f_z[:, -1, :] = np.asarray(channels_now, dtype=float)[:, None]
         self._args = tuple(getattr(self, f) for f in KERNEL_FIELDS)
 
     def set_sos(self, sos) -> None:
