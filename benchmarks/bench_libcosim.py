@@ -8,12 +8,19 @@ second of libcosim, of our Jacobi master (``gearcore.fmi.master.CoSimulation``) 
 reference engine, and their ratios.  libcosim records every mesh's ``dte`` with a time-series
 observer, as ``masters_table.py`` does.
 
+libcosim runs twice: as it starts, and with the process bound to one CPU (as ``taskset -c 0``
+would).  Its fixed-step algorithm hands every step's tasks to a worker thread and waits for
+them (about 10 thread hand-offs a step); on an idle multi-core virtual machine each hand-off
+wakes an idle core, which measured as much as the FMUs' own work; on one core, or a busy
+machine, a hand-off is a plain context switch.
+
 Run: ``python benchmarks/bench_libcosim.py [--duration 1] [--skip-master]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import tempfile
 import time
@@ -32,9 +39,19 @@ ROOT = Path(__file__).resolve().parents[1] / "system_models"
 STEP_NS = 39062.5  # 1/25600 s; libcosim's clock is whole nanoseconds
 
 
-def libcosim_run(ssp: Path, meshes, duration: float, dte_vr: int):
+def libcosim_run(ssp: Path, meshes, duration: float, dte_vr: int, cpu: int | None = None):
     """Wall and process CPU time of ``duration`` s of libcosim (after instantiation and a
-    10-step warm-up), and the recorded DTE of each mesh."""
+    10-step warm-up), and the recorded DTE of each mesh; ``cpu``: bind the process (and the
+    threads libcosim creates) to that CPU for the run."""
+    import os
+
+    if cpu is not None:
+        free = os.sched_getaffinity(0)
+        os.sched_setaffinity(0, {cpu})
+        try:
+            return libcosim_run(ssp, meshes, duration, dte_vr)
+        finally:
+            os.sched_setaffinity(0, free)
     from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
@@ -88,6 +105,8 @@ def main() -> None:
 
     lc, lc_cpu, dte = libcosim_run(ssp, list(system.stages), d, dte_vr)
     lc, lc_cpu = lc / d, lc_cpu / d
+    one, one_cpu, _ = libcosim_run(ssp, list(system.stages), d, dte_vr, cpu=min(os.sched_getaffinity(0)))
+    one, one_cpu = one / d, one_cpu / d
 
     ours = ours2 = float("nan")
     if not args.skip_master:
@@ -104,6 +123,8 @@ def main() -> None:
 
     print(f"two_stage_spur healthy, {d:g} s simulated at 1/25600 s, {len(system.components)} FMUs")
     print(f"  libcosim          {lc:7.2f} s per simulated s (target 10; CPU time {lc_cpu:.2f} s)")
+    print(f"  libcosim, 1 CPU   {one:7.2f} s per simulated s (CPU time {one_cpu:.2f} s; the process "
+          f"bound to one CPU, as taskset -c 0)")
     print(f"  our master        {ours:7.2f} s per simulated s (target 4; at its default 1/51200 s "
           f"step: {ours2:.2f} s)")
     print(f"  reference engine  {ref:7.3f} s per simulated s")

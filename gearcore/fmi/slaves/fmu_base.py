@@ -601,8 +601,9 @@ def sensor_variable(cutoff=7680.0):
     """The sensor-filter parameter of a body FMU (the reference engine's sensor model)."""
     return Var("sensor_cutoff", PARAMETER, "Real", cutoff, "Hz",
                "cutoff of the sensor model on the measured outputs: a causal 6th-order Butterworth "
-               "run at every RK4 sub-step, so that sampling them does not alias (gearcore's reference "
-               "engine applies the same); 0.3 x your sample rate, 0 for plain point values", 0.0)
+               "run at every RK4 sub-step on each output's mean over the sub-step, so that sampling "
+               "them does not alias (gearcore's reference engine applies the same); 0.3 x your "
+               "sample rate, 0 for plain point values", 0.0)
 
 
 def measured_port_vars(p, what):
