@@ -83,3 +83,39 @@ def test_sensor_off_records_point_values():
     _, _, acc_point, phi_point = _hand_computed()
     np.testing.assert_allclose(rec.acc[:, 0], acc_point, rtol=0, atol=1e-9 * K / J)
     np.testing.assert_allclose(rec.y[:, 0], phi_point, rtol=0, atol=1e-9)
+
+
+def _broken_tooth_signature(substeps: int):
+    from pathlib import Path
+    import warnings
+
+    from gearcore.analysis import result_signature
+    from gearcore.dynamics.description import load_description
+    from gearcore.dynamics.reference import ReferenceModel
+    from gearcore.scenario import mesh_kinematics
+
+    desc = load_description(Path(__file__).resolve().parents[2] / "system_models" / "two_stage_spur")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model = ReferenceModel(desc.build("broken"))
+    r = model.simulate(desc.defaults["duration"], substeps=substeps)
+    r.info.update({"default_signal": desc.defaults["signal"], "settle_s": desc.defaults["settle"],
+                   "meshes": mesh_kinematics(model)})
+    sig = {m.mesh: m for m in result_signature(r).meshes}
+    lines = {(row.harmonic, row.order): row.level_dB for row in sig["stage1"].sidebands}
+    return lines, sig["stage2"].indicators["fm4"]
+
+
+def test_broken_tooth_spectrum_is_converged_at_the_default_sub_step():
+    """The lost contact's stiffness jumps no longer fold onto the spectrum at the sub-step
+    rate (docs/architecture.md, "RK4 step"): the default 1.65 us (24 per sample) against
+    0.275 us (144).  Measured: stage-1 2 x GMF1 -/+ 48 Hz -42.8 / -44.9 dB against -43.4 /
+    -45.5 dB, the -37 dB 2 x GMF1 + 3 x 48 Hz 0.24 dB apart, FM4 of stage 2 0.07 % apart; with
+    point input to the filter the first two read -25.1 / -25.4 dB (14 and 17 dB off) and with
+    uncompensated means FM4 was 3.2 % off.  Bounds: 1 dB (about twice the measured 0.57 dB,
+    for lines 2 dB above the -45 dB floor) and 0.5 % (7 x the measured, 1/6 of the delay's)."""
+    coarse, fm4_coarse = _broken_tooth_signature(24)
+    fine, fm4_fine = _broken_tooth_signature(144)
+    for key in ((2, -1), (2, 1), (2, 3)):
+        assert abs(coarse[key] - fine[key]) < 1.0, (key, coarse[key], fine[key])
+    assert abs(fm4_coarse / fm4_fine - 1.0) < 5e-3, (fm4_coarse, fm4_fine)
