@@ -9,10 +9,10 @@ reference engine, and their ratios.  libcosim records every mesh's ``dte`` with 
 observer, as ``masters_table.py`` does.
 
 libcosim runs twice: as it starts, and with the process bound to one CPU (as ``taskset -c 0``
-would).  Its fixed-step algorithm hands every step's tasks to a worker thread and waits for
-them (about 10 thread hand-offs a step); on an idle multi-core virtual machine each hand-off
-wakes an idle core, which measured as much as the FMUs' own work; on one core, or a busy
-machine, a hand-off is a plain context switch.
+would).  Its fixed-step algorithm hands every step's FMU tasks to a worker thread, which
+wakes the waiting main thread after each (6.8 context switches a step, ``perf stat``); on an
+idle multi-core virtual machine each wake-up crosses to a sleeping core, which measured as
+much as the FMUs' own work; on one core, or a busy machine, it is a plain context switch.
 
 Run: ``python benchmarks/bench_libcosim.py [--duration 1] [--skip-master]``.
 """
@@ -43,8 +43,6 @@ def libcosim_run(ssp: Path, meshes, duration: float, dte_vr: int, cpu: int | Non
     """Wall and process CPU time of ``duration`` s of libcosim (after instantiation and a
     10-step warm-up), and the recorded DTE of each mesh; ``cpu``: bind the process (and the
     threads libcosim creates) to that CPU for the run."""
-    import os
-
     if cpu is not None:
         free = os.sched_getaffinity(0)
         os.sched_setaffinity(0, {cpu})

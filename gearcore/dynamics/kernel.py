@@ -111,8 +111,8 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
     means = nsec > 0
     y0 = np.empty(ns)
     d0 = np.empty(ns)
-    mo0 = np.empty((nm, 4))
-    amo = np.empty((nm, 4))
+    mo0 = np.empty((nm, 2))          # deflection and its rate at the sub-step's start
+    amo = np.empty((nm, 2))          # RK4-weighted means of the mesh force and stiffness
     aso = np.empty(nsrc)
 
     t = t0
@@ -134,9 +134,10 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
                         y0[i] = y[i]
                         d0[i] = kk[0, i]
                     for m in range(nm):
-                        for j in range(4):
-                            mo0[m, j] = mo[m, j]
-                            amo[m, j] = mo[m, j] / 6.0
+                        mo0[m, 0] = mo[m, 0]
+                        mo0[m, 1] = mo[m, 3]
+                        amo[m, 0] = mo[m, 1] / 6.0
+                        amo[m, 1] = mo[m, 2] / 6.0
                     for s in range(nsrc):
                         aso[s] = so[s] / 6.0
                 for i in range(ns):
@@ -250,8 +251,8 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
         if means and dst != 0:  # k2 and k3 weigh 1/3, k4 1/6
             w = 1.0 / 6.0 if dst == 3 else 1.0 / 3.0
             for m in range(nm):
-                for j in range(4):
-                    amo[m, j] += w * mo[m, j]
+                amo[m, 0] += w * mo[m, 1]
+                amo[m, 1] += w * mo[m, 2]
             for s in range(nsrc):
                 aso[s] += w * so[s]
         if dst != 0 or (e == 0 and sub != 0):
@@ -312,11 +313,11 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
                 chan[i] = 0.5 * (y0[i] + y[i]) + h / 12.0 * (d0[i] - kk[0, i])
             base = nq + n
             for m in range(nm):
-                chan[base + 5 * m] = 0.5 * (mo0[m, 0] + mo[m, 0]) + h / 12.0 * (mo0[m, 3] - mo[m, 3])
-                chan[base + 5 * m + 1] = amo[m, 1]
-                chan[base + 5 * m + 2] = amo[m, 2]
+                chan[base + 5 * m] = 0.5 * (mo0[m, 0] + mo[m, 0]) + h / 12.0 * (mo0[m, 1] - mo[m, 3])
+                chan[base + 5 * m + 1] = amo[m, 0]
+                chan[base + 5 * m + 2] = amo[m, 1]
                 chan[base + 5 * m + 3] = (mo[m, 0] - mo0[m, 0]) / h
-                chan[base + 5 * m + 4] = (mo[m, 3] - mo0[m, 3]) / h
+                chan[base + 5 * m + 4] = (mo[m, 3] - mo0[m, 1]) / h
             base += 5 * nm
             for s in range(nsrc):
                 chan[base + s] = aso[s]

@@ -16,12 +16,18 @@ matters.
 from __future__ import annotations
 
 import math
+import warnings
+from pathlib import Path
 
 import numpy as np
 
+from gearcore.analysis import result_signature
 from gearcore.dynamics.components import TorqueLaw
 from gearcore.dynamics.coupled import RotorModel
+from gearcore.dynamics.description import load_description
 from gearcore.dynamics.kernel import Recording
+from gearcore.dynamics.reference import ReferenceModel
+from gearcore.scenario import mesh_kinematics
 
 J, K = 0.01, 400.0            # kg.m^2, N.m/rad: w = 200 rad/s
 W = math.sqrt(K / J)
@@ -29,12 +35,15 @@ H = 1.0 / W                   # h w = 1
 STEPS = 40
 
 
-def _kernel_run():
+def _kernel_run(identity_filter: bool):
+    """The oscillator's recorded outputs, one per RK4 step, through an identity filter or
+    with the filter off."""
     rotor = RotorModel(J, TorqueLaw(kind="constant_torque", torque=0.0))
     rotor.set_state([1.0], [0.0])
     rotor.couple(stiffness=np.array([K]), damping=np.array([0.0]), anchor=np.zeros((1, 4)))
     kr = rotor.kernel
-    kr.set_sensor(np.array([[1.0, 0.0, 0.0, 1.0, 0.0, 0.0]]), kr.channels_of(rotor._rec, 0))
+    if identity_filter:
+        kr.set_sensor(np.array([[1.0, 0.0, 0.0, 1.0, 0.0, 0.0]]), kr.channels_of(rotor._rec, 0))
     rec = Recording(kr, STEPS)
     count, status = kr.run(rotor.y, 0.0, H, 1, STEPS, rec, 0, math.inf)
     assert (count, status) == (STEPS, 0)
@@ -61,7 +70,7 @@ def _hand_computed():
 
 
 def test_sensor_input_is_the_compensated_sub_step_mean():
-    rec = _kernel_run()
+    rec = _kernel_run(identity_filter=True)
     acc, phi, acc_point, phi_point = _hand_computed()
     scale = K / J
     # round-off only: the kernel and the hand computation do the same arithmetic in another order
@@ -74,26 +83,13 @@ def test_sensor_input_is_the_compensated_sub_step_mean():
 
 def test_sensor_off_records_point_values():
     """With sensor_cutoff = 0 (no sections) the outputs are the state's values, no means."""
-    rotor = RotorModel(J, TorqueLaw(kind="constant_torque", torque=0.0))
-    rotor.set_state([1.0], [0.0])
-    rotor.couple(stiffness=np.array([K]), damping=np.array([0.0]), anchor=np.zeros((1, 4)))
-    kr = rotor.kernel
-    rec = Recording(kr, STEPS)
-    kr.run(rotor.y, 0.0, H, 1, STEPS, rec, 0, math.inf)
+    rec = _kernel_run(identity_filter=False)
     _, _, acc_point, phi_point = _hand_computed()
     np.testing.assert_allclose(rec.acc[:, 0], acc_point, rtol=0, atol=1e-9 * K / J)
     np.testing.assert_allclose(rec.y[:, 0], phi_point, rtol=0, atol=1e-9)
 
 
 def _broken_tooth_signature(substeps: int):
-    from pathlib import Path
-    import warnings
-
-    from gearcore.analysis import result_signature
-    from gearcore.dynamics.description import load_description
-    from gearcore.dynamics.reference import ReferenceModel
-    from gearcore.scenario import mesh_kinematics
-
     desc = load_description(Path(__file__).resolve().parents[2] / "system_models" / "two_stage_spur")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
