@@ -89,6 +89,8 @@ def run_scenario(system_dir, scenario: str = "healthy", engine: str = "reference
     sink : callable, optional
         Streaming: each chunk of samples is passed to it as computed, and the result returned
         holds no samples (see :meth:`gearcore.dynamics.reference.ReferenceModel.simulate`).
+        A sink with a ``prepare(names)`` method gets the result's columns before the run
+        starts (and before any FMU is built), to refuse an output its disk cannot hold.
 
     Examples
     --------
@@ -110,6 +112,8 @@ def run_scenario(system_dir, scenario: str = "healthy", engine: str = "reference
     t0 = time.perf_counter()
     model = ReferenceModel(system)  # built once: operating point, plausibility, both engines
     check_operating_point(model)
+    if hasattr(sink, "prepare"):  # a streamed output is checked against its disk before any work
+        sink.prepare(model.result_names())
     if engine == "fmi":
         from .fmi.build import DEFAULT_FMU_DIR, build_all
         from .fmi.master import CoSimulation

@@ -396,6 +396,15 @@ class ReferenceModel:
         return self._result(rec.y[:done], rec.acc[:done], rec.mesh[:done], rec.src[:done], sample_rate,
                             bool(message), message, info)
 
+    def result_names(self) -> list:
+        """The columns a result of this model has (time first), known before it is run.
+
+        The same :meth:`_result` builds them from an empty recording, so the list cannot
+        drift from the result's.
+        """
+        rec = Recording(self.kernel, 0)
+        return self._result(rec.y, rec.acc, rec.mesh, rec.src, 1.0, False, "", {}).names
+
     def _result(self, ys, acc, mesh, src, fs, partial, message, info, first: int = 0) -> SimulationResult:
         n = self.n
         t = (first + np.arange(ys.shape[0])) / fs

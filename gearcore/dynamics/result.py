@@ -141,12 +141,19 @@ class CsvStream:
         self.sample_rate = math.nan
         self._sum = None
         self._sumsq = None
+        self._checked = False
+
+    def prepare(self, names: list) -> None:
+        """Check, before the run starts, that a result of these columns fits on the disk."""
+        self._check_space(len(names))
+        self._checked = True
 
     def __call__(self, chunk: "SimulationResult") -> None:
         if self.names is None:
             self.names = chunk.names
             self.sample_rate = chunk.sample_rate
-            self._check_space()
+            if not self._checked:
+                self._check_space(len(self.names))
             self._fh.write(",".join(self.names) + "\n")
             self._sum = np.zeros(len(self.names))
             self._sumsq = np.zeros(len(self.names))
@@ -156,16 +163,16 @@ class CsvStream:
         self._sum += data.sum(axis=0)
         self._sumsq += (data * data).sum(axis=0)
 
-    def _check_space(self) -> None:
-        """Refuse, at the first chunk, a result that would not fit on the disk: rows of
-        ``%.10e`` numbers (17 bytes with the comma) for the expected samples."""
+    def _check_space(self, columns: int) -> None:
+        """Refuse a result that would not fit on the disk: rows of ``%.10e`` numbers
+        (17 bytes with the comma) for the expected samples."""
         import shutil
 
         from ..errors import ParameterError
 
         if not self.expected_samples:
             return
-        need = self.expected_samples * 17 * len(self.names)
+        need = self.expected_samples * 17 * columns
         free = shutil.disk_usage(self.path.parent if str(self.path.parent) else ".").free
         if need > free:
             raise ParameterError("--out", str(self.path), f"the result needs about {need / 1e9:.3g} GB and its "

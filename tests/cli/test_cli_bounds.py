@@ -54,12 +54,33 @@ def test_huge_runs_are_refused_before_they_start(capsys, tmp_path, monkeypatch, 
     assert list(tmp_path.iterdir()) == []
 
 
-def test_a_result_that_would_not_fit_on_the_disk_is_refused(capsys, tmp_path, monkeypatch):
+@pytest.mark.parametrize("engine", ["reference", "fmi"])
+def test_a_result_that_would_not_fit_on_the_disk_is_refused_before_the_run(capsys, tmp_path, monkeypatch,
+                                                                            engine):
+    from gearcore.dynamics.reference import ReferenceModel
+    from gearcore.fmi import build
+
+    def started(*args, **kwargs):  # the old check came with the first chunk, after this
+        raise AssertionError("the run started")
+
+    monkeypatch.setattr(ReferenceModel, "simulate", started)
+    monkeypatch.setattr(build, "build_all", started)
     usage = namedtuple("usage", "total used free")
-    monkeypatch.setattr(shutil, "disk_usage", lambda p: usage(10**9, 10**9 - 10**6, 10**6))  # 1 MB free
+    # 1 s at 25.6 kHz of about 60 columns of 17 bytes needs about 26 MB; 1 MB is free
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: usage(10**9, 10**9 - 10**6, 10**6))
     out = tmp_path / "r.csv"
-    _one_line(capsys, ["run", "two_stage_spur", "--duration", "1.0", "--out", str(out)], "--out", "GB free")
+    _one_line(capsys, ["run", "two_stage_spur", "--engine", engine, "--duration", "1.0", "--out", str(out)],
+              "--out", "GB free")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_space_check_counts_the_columns_the_result_will_have():
+    from gearcore.dynamics.reference import ReferenceModel
+    from gearcore.dynamics.description import load_description
+
+    model = ReferenceModel(load_description(ROOT / "system_models" / "two_stage_spur").build("healthy", ()))
+    short = model.simulate(0.002, 25600.0)
+    assert model.result_names() == short.names
 
 
 def _table_spec(tmp_path, table: Path) -> Path:
