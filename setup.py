@@ -5,7 +5,7 @@
   extension so that ``pip install`` (editable or wheel) builds it; it is never imported.
 * The seed systems (``system_models/<name>/system.toml`` and ``README.md``) are copied into
   the built package as ``gearcore/_systems/<name>/``, so that an installed wheel runs them by
-  name (:mod:`gearcore.systems`); a source checkout reads ``system_models/`` itself.
+  name (:mod:`gearcore.scenario.systems`); a source checkout reads ``system_models/`` itself.
 """
 
 import shutil

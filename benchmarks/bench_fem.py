@@ -25,7 +25,7 @@ CASES = {
 CHILD = r"""
 import json, resource, sys, time
 from gearcore.geometry import CylindricalPair
-from gearcore.material import Material
+from gearcore.stiffness.material import Material
 from gearcore.stiffness import RootCrack, ToothBreakage
 from gearcore.stiffness.fem import FemOptions, FemStiffnessModel
 faults, periods, cache = eval(sys.argv[1]), json.loads(sys.argv[2]), sys.argv[3]

@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def peak_rss_mb(duration: float, out: Path) -> tuple:
-    code = ("import resource, sys; from gearcore.cli import main; s = main(sys.argv[1:]); "
+    code = ("import resource, sys; from gearcore.app.cli import main; s = main(sys.argv[1:]); "
             "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss); sys.exit(s)")
     t0 = time.perf_counter()
     res = subprocess.run([sys.executable, "-c", code, "run", str(ROOT / "system_models" / "two_stage_spur"),

@@ -17,7 +17,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from gearcore.analysis import NUMERICAL_FLOOR_DB, result_signature  # noqa: E402
+from gearcore.signals.analysis import NUMERICAL_FLOOR_DB, result_signature  # noqa: E402
 from gearcore.scenario import run_scenario  # noqa: E402
 
 SCENARIOS = ("healthy", "chipped", "chipped_fem", "broken", "broken_fem")

@@ -25,7 +25,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests" / "fem"))
 
 from gearcore.geometry import CylindricalPair  # noqa: E402
-from gearcore.material import Material  # noqa: E402
+from gearcore.stiffness.material import Material  # noqa: E402
 from gearcore.stiffness import Chipping, RootCrack, ToothBreakage, mesh_stiffness  # noqa: E402
 from gearcore.stiffness.fem import FemOptions, FemStiffnessModel  # noqa: E402
 
@@ -45,7 +45,7 @@ def stage1():
 
 def helical000():
     """Seed 000's helical pair (helical_spall): 25/31, m_n 3 mm, alpha_t 20 deg, beta 22.5 deg."""
-    from gearcore.spec import parse_spec
+    from gearcore.stiffness.spec import parse_spec
     data = {"pair": {"kind": "helical", "teeth": [25, 31], "module_mm": 3.0,
                      "transverse_pressure_angle_deg": 20.0, "helix_angle_deg": 22.5,
                      "face_width_mm": 30.0, "bore_radius_mm": [15.0, 15.0]}}

@@ -29,13 +29,13 @@ from pathlib import Path
 
 import numpy as np
 
-from gearcore.analysis import faulty_shaft
+from gearcore.signals.analysis import faulty_shaft
 from gearcore.dynamics.description import load_description
 from gearcore.dynamics.reference import ReferenceModel
 from gearcore.fmi.build import DEFAULT_FMU_DIR, build_all
 from gearcore.fmi.master import default_steps_per_sample
 from gearcore.fmi.ssp import export_ssp
-from gearcore.errors import InputError
+from gearcore.base.errors import InputError
 from gearcore.scenario import mesh_kinematics
 from gearcore.signals import amplitude_spectrum, mesh_sideband_table
 

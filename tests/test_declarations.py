@@ -1,6 +1,6 @@
 """Meta-tests of the one-declaration rule (docs/architecture.md, "One declaration per parameter").
 
-Every fault field is declared once (gearcore.fields.Field on the fault class); these tests
+Every fault field is declared once (gearcore.base.fields.Field on the fault class); these tests
 check that each layer is derived from that declaration: the dataclass, the TOML keys, the
 GearMesh FMU variables and their ranges, the FMU parameter mapping, and docs/parameters.md.
 """
@@ -12,10 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from gearcore import parameter_docs
-from gearcore.fields import REQUIRED
+from gearcore.app import parameter_docs
+from gearcore.base.fields import REQUIRED
 from gearcore.fmi.master import FAULT_SLOTS, stage_parameters
-from gearcore.spec import fault_keys
+from gearcore.stiffness.spec import fault_keys
 from gearcore.stiffness.faults import FAULT_TYPES, fault_fields
 from gearcore.stiffness.model_fields import fault_kind_field
 
@@ -113,7 +113,7 @@ def test_declared_range_is_the_enforced_range():
 
 def test_parameter_docs_are_up_to_date():
     assert parameter_docs.DOC.read_text(encoding="utf-8") == parameter_docs.render(), \
-        "docs/parameters.md is out of date: run python -m gearcore.parameter_docs"
+        "docs/parameters.md is out of date: run python -m gearcore.app.parameter_docs"
 
 
 # --- components ----------------------------------------------------------------------------
@@ -121,7 +121,7 @@ from gearcore.dynamics import components as C  # noqa: E402
 from gearcore.dynamics import laws  # noqa: E402
 from gearcore.dynamics.description import COMPONENT_KEYS  # noqa: E402
 
-_NESTED = {"law", "stiffness"}  # a TorqueLaw (own FIELDS) and the MeshStiffnessModel (gearcore.spec)
+_NESTED = {"law", "stiffness"}  # a TorqueLaw (own FIELDS) and the MeshStiffnessModel (gearcore.stiffness.spec)
 
 
 @pytest.mark.parametrize("cls", [C.TorqueLaw, C.Motor, C.Load, C.Shaft, C.Bearing, C.GearStage],
@@ -197,8 +197,8 @@ def test_component_parameters_round_trip_through_the_declarations():
 
 
 # --- gear pair, material, slicing ------------------------------------------------------------
-from gearcore.material import Material  # noqa: E402
-from gearcore.spec import MATERIAL_KEYS, PAIR_KEYS, parse_spec  # noqa: E402
+from gearcore.stiffness.material import Material  # noqa: E402
+from gearcore.stiffness.spec import MATERIAL_KEYS, PAIR_KEYS, parse_spec  # noqa: E402
 from gearcore.stiffness.model_fields import (ALIASES, PAIR_FIELDS, SLICES, TABLE_FIELDS, TRANSVERSE_PRESSURE_ANGLE,  # noqa: E402
                                              build_pair, pair_values)
 

@@ -22,12 +22,12 @@ import pytest
 
 from gearcore.stiffness.model_fields import fault_kind_field
 
-from gearcore import parameter_docs
+from gearcore.app import parameter_docs
 from gearcore.dynamics.components import GearStage
-from gearcore.errors import ParameterError
-from gearcore.fields import Field, check_fields
+from gearcore.base.errors import ParameterError
+from gearcore.base.fields import Field, check_fields
 from gearcore.fmi.master import stage_parameters
-from gearcore.spec import parse_spec
+from gearcore.stiffness.spec import parse_spec
 from gearcore.stiffness import MeshStiffnessModel
 from gearcore.stiffness.faults import (FACE_END, FACE_START, FAULT_TYPES, GEAR, TOOTH, ToothFault,
                                        fault_fields)
@@ -273,7 +273,7 @@ def test_a_kind_without_face_fields_covers_the_whole_face():
 def test_the_finite_elements_refuse_a_kind_without_a_finite_element_form(pitting):
     """The new kind has no ``fe_geometry``: the FEM refuses it in one line naming the kind,
     where the potential-energy model takes it."""
-    from gearcore.errors import ParameterError
+    from gearcore.base.errors import ParameterError
     from gearcore.stiffness.fem import FemStiffnessModel
 
     spec = _healthy()

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, ParameterError
+from ..base.errors import InputError, ParameterError
 from . import store
 from .spec import SweepSpec, RunSpec
 
@@ -134,7 +134,7 @@ def execute_run(run: RunSpec, out, fmu_dir=None) -> dict:
         ``failed``), message, params, labels, signature columns and the full signature,
         warnings, wall time (s), samples, worker.
     """
-    from ..analysis import result_signature
+    from ..signals.analysis import result_signature
     from ..dynamics.description import load_description
     from ..dynamics.result import SimulationResult
 
@@ -334,7 +334,7 @@ def run_sweep(spec: SweepSpec, out, scheduler: str | None = None, workers: int |
     ----------
     spec : SweepSpec
         The sweep; the system of every run still to compute is built first (a bad run
-        raises :class:`~gearcore.errors.ParameterError` before anything runs).
+        raises :class:`~gearcore.base.errors.ParameterError` before anything runs).
     out : path
         Dataset folder (created; reopened to resume).
     scheduler : str, optional

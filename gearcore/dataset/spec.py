@@ -55,8 +55,8 @@ from pathlib import Path
 import numpy as np
 
 from ..scenario import ENGINES
-from ..errors import ParameterError
-from ..spec import read_toml
+from ..base.errors import ParameterError
+from ..stiffness.spec import read_toml
 
 #: Folder of the packaged systems.
 SYSTEM_MODELS = Path(__file__).resolve().parents[2] / "system_models"

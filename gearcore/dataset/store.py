@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..base.errors import ParameterError
 
 MANIFEST = "manifest.json"
 RUNS = "runs.parquet"

@@ -5,7 +5,7 @@ The names are imported on first use (PEP 562), so that the component declaration
 numpy or numba: an FMU then still builds its variable table and reports the missing package.
 """
 
-from ..lazy import lazy_exports
+from ..base.lazy import lazy_exports
 
 _WHERE = {"Bearing": "components", "GearStage": "components", "Load": "components",
           "Motor": "components", "Shaft": "components", "TorqueLaw": "components",

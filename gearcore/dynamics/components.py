@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from typing import ClassVar
 
-from ..errors import require
-from ..fields import Field, check_fields
+from ..base.errors import require
+from ..base.fields import Field, check_fields
 
 try:
     import numpy as np
@@ -318,7 +318,7 @@ class GearStage:
     points_per_mesh: int = 64
 
     kind: ClassVar[str] = "GearStage"
-    #: Every field but ``stiffness`` (the pair, material and faults: gearcore.spec, faults FIELDS).
+    #: Every field but ``stiffness`` (the pair, material and faults: gearcore.stiffness.spec, faults FIELDS).
     FIELDS: ClassVar[tuple] = (
         *[Field(f"{g}_{q}", unit, f"{what} of the {g}", key=f"{g}_{q}_{unit.replace('.', '_')}",
                 fmu=f"{g}.{q}", min=0.0, min_open=True)

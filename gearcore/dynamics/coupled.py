@@ -26,7 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..errors import StepRefused, require
+from ..base.errors import StepRefused, require
 from .components import GearStage, TorqueLaw
 from .kernel import STATUS_DIVERGED, Kernel, Recording
 from .laws import LAW_RAMP
@@ -295,7 +295,7 @@ class CoupledModel:
         y0 = self.y.copy()
         h = step / sub
         if self.sensor_cutoff and (self._sos_h is None or abs(h - self._sos_h) > 1e-9 * h):
-            from ..errors import ParameterError
+            from ..base.errors import ParameterError
             from .kernel import sensor_sos
             try:
                 sos = sensor_sos(self.sensor_cutoff, h)

@@ -28,8 +28,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-from ..errors import ParameterError
-from ..spec import parse_spec, read_toml
+from ..base.errors import ParameterError
+from ..stiffness.spec import parse_spec, read_toml
 from .components import Bearing, GearStage, Load, Motor, Shaft, TorqueLaw
 from .system import Connection, System
 
@@ -41,7 +41,7 @@ def _keys(*fields) -> dict:
 
 
 _LAW_KEYS = _keys(*TorqueLaw.FIELDS)
-#: Every file key of each component type and its declaration (gearcore.fields.Field; None:
+#: Every file key of each component type and its declaration (gearcore.base.fields.Field; None:
 #: handled apart), derived from the components' FIELDS.
 COMPONENT_KEYS = {
     "Motor": {"type": None, **_keys(*Motor.FIELDS), **_LAW_KEYS},

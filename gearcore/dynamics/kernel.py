@@ -467,11 +467,11 @@ def sensor_sos(cutoff: float, substep: float):
         return None
     fs = 1.0 / substep
     if not cutoff * substep >= SENSOR_MIN_RATIO:
-        from ..errors import ParameterError
+        from ..base.errors import ParameterError
         raise ParameterError("sensor_cutoff", cutoff, f"must be >= {SENSOR_MIN_RATIO / substep:.6g} Hz for an RK4 "
                              f"sub-step of {substep:.4g} s (a lower cutoff makes the filter numerically singular)")
     if not 0.0 < cutoff < 0.45 * fs:
-        from ..errors import ParameterError
+        from ..base.errors import ParameterError
         raise ParameterError("sensor_cutoff", cutoff, f"must lie in (0, {0.45 * fs:.6g}) Hz for an "
                              f"RK4 sub-step of {substep:.4g} s")
     return butter(SENSOR_ORDER, cutoff, fs=fs, output="sos")

@@ -11,7 +11,7 @@ import warnings
 
 import numpy as np
 
-from ..errors import GeometryWarning
+from ..base.errors import GeometryWarning
 from ..geometry import BevelPair
 from .components import GearStage
 

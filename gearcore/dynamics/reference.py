@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import interrupt
-from ..errors import ParameterError, require
+from ..base import interrupt
+from ..base.errors import ParameterError, require
 from .components import Bearing, GearStage, Load, Motor, Shaft
 from .operating_point import OperatingPoint
 from .kernel import (KERNEL_FIELDS, SENSOR_CUTOFF_RATIO, STATUS_DIVERGED, Kernel, Recording,

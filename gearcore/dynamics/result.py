@@ -69,7 +69,7 @@ class SimulationResult:
         header = ",".join(self.names)
         if self.partial:
             header = f"# partial result: {self.message}\n" + header
-        from ..outputs import atomic_path
+        from ..base.outputs import atomic_path
 
         meta = {"sample_rate_Hz": self.sample_rate, "samples": int(self.time.size),
                 "status": "partial" if self.partial else "complete", "message": self.message,
@@ -84,7 +84,7 @@ class SimulationResult:
     @classmethod
     def from_csv(cls, path) -> "SimulationResult":
         """Read a CSV written by :meth:`to_csv` (or any CSV with a ``time_s`` column)."""
-        from ..errors import ParameterError
+        from ..base.errors import ParameterError
         path = Path(path)
         if not path.is_file():
             raise ParameterError("RESULT", str(path), "must be an existing CSV file")
@@ -161,7 +161,7 @@ class CsvStream:
         ``%.10e`` numbers (17 bytes with the comma) for the expected samples."""
         import shutil
 
-        from ..errors import ParameterError
+        from ..base.errors import ParameterError
 
         if not self.expected_samples:
             return
@@ -182,7 +182,7 @@ class CsvStream:
         """Put the CSV and its JSON in place; ``result`` gives status, message and provenance."""
         import shutil
 
-        from ..outputs import atomic_path, place
+        from ..base.outputs import atomic_path, place
 
         meta = {"sample_rate_Hz": self.sample_rate, "samples": self.samples,
                 "status": "partial" if result.partial else "complete", "message": result.message,

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..errors import ParameterError, require
+from ..base.errors import ParameterError, require
 from .components import Bearing, GearStage, Load, Motor, Shaft
 
 BODY_TYPES = (Motor, Load, GearStage)

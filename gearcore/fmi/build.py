@@ -35,7 +35,7 @@ SLAVES = Path(__file__).resolve().parent / "slaves"    # the slave scripts, pack
 ROOT = PACKAGE.parent
 #: fmus/ of a source checkout: each kind's README (documentation notes) and reference output
 FMU_DOCS = ROOT / "fmus"
-from ..choices import KINDS  # noqa: E402
+from ..base.choices import KINDS  # noqa: E402
 _FIXED_DATE = (1980, 1, 1, 0, 0, 0)
 
 
@@ -122,7 +122,7 @@ def _bundled_gearcore() -> list:
     """The gearcore modules any slave imports: the union over every kind, so FMUs of one build
     loaded into one process (where the first one's gearcore serves them all) find every module
     they need, and share one cached copy and one numba cache (fmu_base._stable_gearcore)."""
-    from ..choices import KINDS
+    from ..base.choices import KINDS
 
     return sorted({f for k in KINDS for f in _gearcore_files(k)})
 
@@ -319,7 +319,7 @@ def _write(zf: zipfile.ZipFile, name: str, data: bytes) -> None:
 def build_fmu(kind: str, out_dir, force: bool = False) -> tuple:
     """Build ``Gearcore<kind>.fmu`` into ``out_dir``; returns (path, built: bool)."""
     if kind not in KINDS:
-        from ..errors import ParameterError
+        from ..base.errors import ParameterError
         raise ParameterError("kind", kind, f"must be one of {', '.join(KINDS)}")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

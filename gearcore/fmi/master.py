@@ -25,13 +25,13 @@ from ..dynamics.kernel import SENSOR_CUTOFF_RATIO
 from ..dynamics.reference import ReferenceModel
 from ..dynamics.result import SimulationResult
 from ..dynamics.system import System
-from .. import interrupt
-from ..errors import GearcoreError, ParameterError, require
+from ..base import interrupt
+from ..base.errors import GearcoreError, ParameterError, require
 from ..stiffness.model_fields import (FEM_FIELDS, FOUNDATION, METHOD, PAIR_FIELDS, STIFFNESS_SOURCE,
                                      TABLE_FIELDS, fault_kind_field, pair_values)
 
 KIND_OF = {Motor: "Motor", Load: "Load", Shaft: "Shaft", Bearing: "Bearing", GearStage: "GearMesh"}
-from ..choices import COUPLINGS  # noqa: E402
+from ..base.choices import COUPLINGS  # noqa: E402
 _AXES = ("x", "y", "z")
 
 

@@ -18,7 +18,7 @@ from xml.etree.ElementTree import Element, SubElement, tostring
 
 from ..dynamics.reference import ReferenceModel
 from ..dynamics.system import System
-from ..errors import ParameterError
+from ..base.errors import ParameterError
 from .build import build_all
 from .master import COUPLINGS, KIND_OF, component_parameters, fmu_connections, initial_inputs
 from .ssp import typed_value
@@ -77,7 +77,7 @@ def export_osp(system: System, out_dir, fmu_dir, step: float = 1.0 / 25600, coup
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     xml = osp_system_structure(system, step, coupling, sample_rate)
-    from ..outputs import atomic_path
+    from ..base.outputs import atomic_path
 
     for kind in sorted({KIND_OF[type(c)] for c in system.components.values()}):
         src, dst = Path(fmu_dir) / f"Gearcore{kind}.fmu", out / f"Gearcore{kind}.fmu"

@@ -126,7 +126,7 @@ def system_structure(system: System, fmu_dir, duration: float = 1.0, coupling: s
 def export_ssp(system: System, out_path, fmu_dir, duration: float = 1.0, coupling: str = "compliance",
                reference: ReferenceModel | None = None, sample_rate: float = 25600.0) -> Path:
     """Write ``system`` as an SSP archive with its FMUs (built into ``fmu_dir`` if stale)."""
-    from ..errors import ParameterError
+    from ..base.errors import ParameterError
 
     if coupling not in COUPLINGS:
         raise ParameterError("--coupling", coupling, f"must be one of {', '.join(COUPLINGS)}")
@@ -134,7 +134,7 @@ def export_ssp(system: System, out_path, fmu_dir, duration: float = 1.0, couplin
     out = Path(out_path)
     ssd = system_structure(system, fmu_dir, duration, coupling, reference, sample_rate)
     kinds = sorted({KIND_OF[type(c)] for c in system.components.values()})
-    from ..outputs import atomic_path
+    from ..base.outputs import atomic_path
 
     # through a temporary file: a full disk leaves the previous archive, not half of one
     with atomic_path(out) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:

@@ -17,7 +17,7 @@ from functools import cached_property
 
 import numpy as np
 
-from ..errors import mm, GeometryWarning, require, require_finite_positive
+from ..base.errors import mm, GeometryWarning, require, require_finite_positive
 from .cylindrical import CylindricalPair, Gear, _is_int
 
 

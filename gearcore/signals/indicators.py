@@ -33,7 +33,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from ..base.errors import InputError
 from .peaks import mesh_sideband_table
 from .spectra import _as_signal, _positive_int
 from .tsa import (

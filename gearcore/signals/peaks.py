@@ -13,7 +13,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from ..base.errors import InputError
 from .spectra import Spectrum, _positive_float, _positive_int
 
 __all__ = ["SidebandRow", "peak_near", "mesh_sideband_table", "format_sideband_table"]

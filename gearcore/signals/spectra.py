@@ -20,7 +20,7 @@ import numpy as np
 import scipy.fft
 import scipy.signal
 
-from ..errors import InputError
+from ..base.errors import InputError
 
 __all__ = [
     "Spectrum",

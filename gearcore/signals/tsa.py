@@ -25,7 +25,7 @@ import numpy as np
 import scipy.fft
 import scipy.interpolate
 
-from ..errors import InputError
+from ..base.errors import InputError
 from .spectra import _as_signal, _check_fs, _positive_float, _positive_int, _readonly
 
 __all__ = [

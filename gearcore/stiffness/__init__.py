@@ -6,7 +6,7 @@ still builds its variable table and reports the missing package by name.  Every 
 of ``faults.py`` is exported by its class name.
 """
 
-from ..lazy import lazy_exports
+from ..base.lazy import lazy_exports
 from .faults import FAULT_TYPES as _KINDS
 
 _WHERE = {**{cls.__name__: "faults" for cls in _KINDS.values()}, "ToothFault": "faults",

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import require
+from ..base.errors import require
 
 
 def _features(res) -> dict:
@@ -47,7 +47,7 @@ def comparison_table(results: dict) -> str:
 
 def write_methods_csv(results: dict, path) -> None:
     """One CSV with the pinion angle and each method's curve (and healthy curve)."""
-    from ..outputs import atomic_path
+    from ..base.outputs import atomic_path
 
     names = list(results)
     first = results[names[0]]

@@ -24,13 +24,13 @@ try:
 except ImportError:  # pragma: no cover - the declarations below still import (FMU variable
     np = None        # tables); the GearMesh FMU then reports the missing numpy by name
 
-from ..errors import ParameterError, mm, require
-from ..fields import Field, check_fields
+from ..base.errors import ParameterError, mm, require
+from ..base.fields import Field, check_fields
 
 GEAR_NAMES = ("pinion", "gear")
 DEPTH_PROFILES = ("uniform", "linear", "parabolic")
 
-# Fields several kinds share, declared once (gearcore.fields; docs/parameters.md).
+# Fields several kinds share, declared once (gearcore.base.fields; docs/parameters.md).
 GEAR = Field("gear", "1", "gear carrying the fault", type="String", default="pinion", choices=GEAR_NAMES)
 TOOTH = Field("tooth", "1", "faulty tooth index (tooth 0 enters the mesh first)", type="Integer",
               default=0, min=0)
@@ -89,9 +89,9 @@ class ToothFault(abc.ABC):
     A kind is a frozen dataclass deriving from this class, with
 
     - ``kind``, its name in files and FMUs, and ``FIELDS``, the declaration of its parameters
-      (:class:`gearcore.fields.Field`, in the order of the dataclass fields; ``gear`` and
+      (:class:`gearcore.base.fields.Field`, in the order of the dataclass fields; ``gear`` and
       ``tooth`` among them), checked by ``__post_init__`` through
-      :func:`gearcore.fields.check_fields`;
+      :func:`gearcore.base.fields.check_fields`;
     - :meth:`effect`, what it does to the stiffness (abstract: a kind without it cannot be
       defined, nor can it be constructed);
     - optionally :meth:`check_on` (its geometry check on the pair; by default: the tooth

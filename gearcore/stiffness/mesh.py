@@ -30,10 +30,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ParameterError, require
+from ..base.errors import ParameterError, require
 from ..geometry.bevel import BevelPair
 from ..geometry.cylindrical import CylindricalPair
-from ..material import Material
+from .material import Material
 from .energy import (ContactState, ToothSection, fillet_foundation_compliance,
                      hertz_compliance, structural_compliance)
 from .faults import FAULT_TYPES
@@ -186,7 +186,7 @@ class MeshStiffness:
         cols.append(np.count_nonzero(self.pair_stiffness > 0.0, axis=1))
         names.append("pairs_in_contact")
         data = np.column_stack(cols)
-        from ..outputs import atomic_path
+        from ..base.outputs import atomic_path
 
         with atomic_path(path) as tmp:
             np.savetxt(tmp, data, delimiter=",", header=",".join(names), comments="",
@@ -640,7 +640,7 @@ def mesh_stiffness(pair, material=None, faults=(), slices=None, points_per_mesh=
     crack on pinion tooth 0; the curve covers one pinion revolution, 50 points per mesh:
 
     >>> from gearcore.geometry import CylindricalPair
-    >>> from gearcore.material import Material
+    >>> from gearcore.stiffness.material import Material
     >>> from gearcore.stiffness import RootCrack, mesh_stiffness
     >>> pair = CylindricalPair.from_teeth((36, 90), 1.5e-3, 15e-3, bore_radius=(10e-3, 15e-3))
     >>> healthy = mesh_stiffness(pair, Material(206.8e9, 0.3))

@@ -1,12 +1,12 @@
-"""The flat parameters of a mesh stiffness model, declared once (gearcore.fields).
+"""The flat parameters of a mesh stiffness model, declared once (gearcore.base.fields).
 
 Specification and system files (the ``[pair]`` table) and the GearMesh FMU give a gear pair
 as one flat table: its kind, tooth counts, module, angles, face width and the per-gear tooth
 proportions.  :data:`PAIR_FIELDS` declares that table; :func:`build_pair` makes the
 geometry object of it and :func:`pair_values` flattens one back, so the file reader
-(``gearcore/spec.py``), the FMU (``GearcoreGearMesh``) and the FMU parameter mapping
+(``gearcore/stiffness/spec.py``), the FMU (``GearcoreGearMesh``) and the FMU parameter mapping
 (``gearcore.fmi.master.stage_parameters``) share one declaration.  The material is
-``gearcore.material.Material.FIELDS``; :data:`SLICES` the slicing option.
+``gearcore.stiffness.material.Material.FIELDS``; :data:`SLICES` the slicing option.
 
 Pure Python at import (the geometry is imported when a pair is built), like every declaration.
 """
@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import math
 
-from ..errors import ParameterError
-from ..fields import Field
+from ..base.errors import ParameterError
+from ..base.fields import Field
 from .faults import FAULT_TYPES
 
 DEG = math.pi / 180.0

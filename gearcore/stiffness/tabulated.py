@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from ..errors import ParameterError, require
+from ..base.errors import ParameterError, require
 
 #: Largest stiffness table read, rows and bytes (a revolution at 0.01 deg is 36 000 rows).
 MAX_TABLE_ROWS = 1_000_000

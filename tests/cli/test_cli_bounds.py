@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from gearcore.cli import main
+from gearcore.app.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 SPEC = ROOT / "examples" / "seed004_stage2_chipped.toml"

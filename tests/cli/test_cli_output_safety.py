@@ -1,6 +1,6 @@
 """Outputs never replace what is not a regular file, never go through a symbolic link, never
 over an FMU the command reads, and a failed or doubly interrupted write leaves the previous
-result and no temporary file (gearcore/outputs.py)."""
+result and no temporary file (gearcore/base/outputs.py)."""
 
 from __future__ import annotations
 
@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gearcore import interrupt
-from gearcore.cli import main
+from gearcore.base import interrupt
+from gearcore.app.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 SPEC = ROOT / "examples" / "seed004_stage2_chipped.toml"
@@ -125,7 +125,7 @@ def test_complete_results_and_sidecars_have_one_mode(tmp_path):
 def test_a_second_signal_waits_until_a_result_is_in_place():
     # a second Ctrl-C that arrived just before the signal mask ran its Python handler inside
     # the block that renames the CSV and then its JSON: KeyboardInterrupt between the two
-    from gearcore.outputs import deferred_signals
+    from gearcore.base.outputs import deferred_signals
 
     done = []
     with interrupt.handled():
@@ -143,7 +143,7 @@ def test_a_second_signal_waits_until_a_result_is_in_place():
 def test_plot_file_names_stay_inside_the_folder(tmp_path):
     # a component named "/abs/path" or "../x" names a signal, and the plot files after it
     from gearcore.dynamics.result import SimulationResult
-    from gearcore.plotting import plot_result
+    from gearcore.app.plotting import plot_result
 
     out = tmp_path / "r.csv"
     assert main(["run", "two_stage_spur", "--duration", "0.3", "--out", str(out)]) == 0

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from gearcore.cli import main
+from gearcore.app.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 TWO_STAGE = ROOT / "system_models" / "two_stage_spur"

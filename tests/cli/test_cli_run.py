@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gearcore.cli import main
+from gearcore.app.cli import main
 from gearcore.dynamics.result import SimulationResult
 
 TWO_STAGE = str(Path(__file__).resolve().parents[2] / "system_models" / "two_stage_spur")

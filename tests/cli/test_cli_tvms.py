@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gearcore.cli import main
+from gearcore.app.cli import main
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 

@@ -8,7 +8,7 @@ import csv
 import numpy as np
 import pytest
 
-from gearcore.cli import main
+from gearcore.app.cli import main
 
 BASE = """
 [pair]

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from gearcore.analysis import faulty_shaft
+from gearcore.signals.analysis import faulty_shaft
 from gearcore.signals import amplitude_spectrum, mesh_sideband_table
 
 

@@ -3,7 +3,7 @@ and condition indicator that ``gearcosim demo`` and ``gearcosim analyze`` print,
 acceleration, DTE and force, within 0.5 dB between the FMU co-simulation and the reference
 engine, healthy and chipped.
 
-A sideband below its floor (:func:`gearcore.analysis.sideband_floor_dB`: 45 dB under its
+A sideband below its floor (:func:`gearcore.signals.analysis.sideband_floor_dB`: 45 dB under its
 mesh line, or the line's own window leakage) prints as ``< floor`` in both tables and is no
 converged physics (docs/architecture.md, "Noise floor of the printed table"); there both
 engines must print the floor.  SLF and SER likewise.  0.5 s runs (0.4 s after the settling
@@ -19,8 +19,8 @@ import math
 
 import pytest
 
-from gearcore.analysis import result_signature
-from gearcore.cli import _signature_table
+from gearcore.signals.analysis import result_signature
+from gearcore.app.cli import _signature_table
 from gearcore.scenario import run_scenario
 
 DURATION = 0.5

@@ -14,7 +14,7 @@ from xml.etree import ElementTree as ET
 import numpy as np
 import pytest
 
-from gearcore.cli import main
+from gearcore.app.cli import main
 from gearcore.dynamics.description import load_description
 from gearcore.fmi.build import build_all
 from gearcore.fmi.master import fmu_connections

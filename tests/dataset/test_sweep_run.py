@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gearcore.analysis import result_signature
+from gearcore.signals.analysis import result_signature
 from gearcore.dataset import execute_run, load_sweep, open_dataset, run_sweep
 from gearcore.dataset.run import add_noise, simulate
 from gearcore.dataset.store import signature_columns
@@ -302,7 +302,7 @@ def test_two_sweeps_on_one_dataset_compute_each_run_once(tmp_path, sweep_file, c
 
 
 def test_cli_on_an_existing_scheduler(tmp_path, sweep_file, client, capsys):
-    from gearcore.cli import main
+    from gearcore.app.cli import main
 
     path = sweep_file("""
         [sweep]

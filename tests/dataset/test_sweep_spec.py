@@ -6,9 +6,9 @@ import math
 
 import pytest
 
-from gearcore.cli import main
+from gearcore.app.cli import main
 from gearcore.dataset import load_sweep
-from gearcore.errors import ParameterError
+from gearcore.base.errors import ParameterError
 
 HEAD = """
 [sweep]

@@ -12,7 +12,7 @@ from gearcore.dynamics import Bearing, Connection, GearStage, Load, Motor, Shaft
 from gearcore.dynamics.description import load_description
 from gearcore.dynamics.reference import ReferenceModel
 from gearcore.geometry import CylindricalPair
-from gearcore.material import Material
+from gearcore.stiffness.material import Material
 from gearcore.signals import amplitude_spectrum
 from gearcore.stiffness import MeshStiffnessModel, TabulatedStiffness
 

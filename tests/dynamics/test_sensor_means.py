@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gearcore.analysis import result_signature
+from gearcore.signals.analysis import result_signature
 from gearcore.dynamics.components import TorqueLaw
 from gearcore.dynamics.coupled import RotorModel
 from gearcore.dynamics.description import load_description

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from gearcore.geometry import CylindricalPair
-from gearcore.material import Material
+from gearcore.stiffness.material import Material
 from gearcore.stiffness import mesh_stiffness
 from gearcore.stiffness.mesh import _share_body, body_torsion_compliance
 

@@ -11,9 +11,9 @@ import math
 import numpy as np
 import pytest
 
-from gearcore.errors import ParameterError
+from gearcore.base.errors import ParameterError
 from gearcore.geometry import BevelPair, CylindricalPair
-from gearcore.material import Material
+from gearcore.stiffness.material import Material
 from gearcore.stiffness import Chipping, RootCrack, Spall, ToothBreakage, mesh_stiffness
 from gearcore.stiffness.fem import FemOptions, FemStiffnessModel
 

@@ -166,7 +166,7 @@ def test_fmus_bundle_one_gearcore_without_the_application_layer(fmu_paths):
             bundles[kind] = {n for n in zf.namelist() if n.startswith("resources/gearcore/")}
     first = bundles[KINDS[0]]
     assert all(b == first for b in bundles.values())
-    for module in ("cli.py", "plotting.py", "report.py", "fmi/master.py", "fmi/build.py", "fmi/ssp.py"):
+    for module in ("app/cli.py", "app/plotting.py", "app/report.py", "fmi/master.py", "fmi/build.py", "fmi/ssp.py"):
         assert f"resources/gearcore/{module}" not in first
-    for module in ("stiffness/model_fields.py", "dynamics/coupled.py", "fields.py"):
+    for module in ("stiffness/model_fields.py", "dynamics/coupled.py", "base/fields.py"):
         assert f"resources/gearcore/{module}" in first

@@ -19,7 +19,7 @@ import pytest
 from gearcore.dynamics.components import GearStage
 from gearcore.dynamics.coupled import StageModel
 from gearcore.geometry import BevelPair, CylindricalPair
-from gearcore.material import Material
+from gearcore.stiffness.material import Material
 from gearcore.stiffness import MeshStiffnessModel, RootCrack, Spall, ToothBreakage
 
 MM = 1e-3

@@ -139,7 +139,7 @@ def test_gearmesh_under_libcosim_equals_stage_model(fmu_paths, cosim):
     from gearcore.dynamics.components import GearStage
     from gearcore.dynamics.coupled import StageModel
     from gearcore.geometry import CylindricalPair
-    from gearcore.material import Material
+    from gearcore.stiffness.material import Material
     from gearcore.stiffness import MeshStiffnessModel
 
     n, T, w1 = 200, 28.448, 87.947   # seed 004 stage 2 operating point, torsional

@@ -302,14 +302,14 @@ res = Path(SCRATCH) / "unzipped" / "resources"
 zipfile.ZipFile(FMU_PATHS["Shaft"]).extractall(res.parent)
 base = next(p.stem for p in res.glob("*.py") if p.stem.startswith(("fmu_base", "gearcosim_fmu_base")))
 env = {**os.environ, "XDG_CACHE_HOME": str(Path(SCRATCH) / "cache")}
-probe = (f"import sys; sys.path.insert(0, {str(res)!r}); import {base}, gearcore.errors; "
+probe = (f"import sys; sys.path.insert(0, {str(res)!r}); import {base}, gearcore.base.errors; "
          "print('GEARCORE', gearcore.__file__)")
 def load():
     r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=env, cwd=SCRATCH)
     assert r.returncode == 0, r.stderr[-2000:]
     return r.stdout
 first = load()
-where = Path(first.split("GEARCORE ")[1].split()[0]).parent
+where = Path(first.split("GEARCORE ")[1].split()[0]).parent / "base"
 assert str(Path(SCRATCH) / "cache") in str(where), first   # the private cached copy
 evil = Path(SCRATCH) / "evil.py"
 evil.write_text((where / "errors.py").read_text() + "\\nprint('PLANTED BYTECODE RAN')\\n")

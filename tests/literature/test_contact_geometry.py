@@ -5,7 +5,7 @@ import warnings
 
 import pytest
 
-from gearcore.errors import GeometryWarning, ParameterError
+from gearcore.base.errors import GeometryWarning, ParameterError
 from gearcore.geometry import BevelPair, CylindricalPair, Gear
 
 from . import iso6336 as iso

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from gearcore.geometry import CylindricalPair
-from gearcore.material import Material
+from gearcore.stiffness.material import Material
 from gearcore.stiffness import Chipping, RootCrack, Spall, ToothBreakage, mesh_stiffness
 from gearcore.stiffness.energy import ToothSection, structural_compliance
 

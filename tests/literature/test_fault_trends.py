@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from gearcore.errors import ParameterError
+from gearcore.base.errors import ParameterError
 from gearcore.geometry import BevelPair, CylindricalPair
-from gearcore.material import Material
+from gearcore.stiffness.material import Material
 from gearcore.stiffness import (Chipping, MeshStiffnessModel, RootCrack, Spall, ToothBreakage,
                                 mesh_stiffness)
 

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from gearcore.geometry import CylindricalPair
-from gearcore.material import Material
+from gearcore.stiffness.material import Material
 from gearcore.stiffness import mesh_stiffness
 
 from . import iso6336 as iso

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from gearcore.geometry import CylindricalPair
-from gearcore.material import Material
+from gearcore.stiffness.material import Material
 from gearcore.stiffness import mesh_stiffness
 from gearcore.stiffness.energy import (ContactState, ToothSection, fillet_foundation_compliance,
                                        hertz_compliance, sainsot_coefficients,

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from gearcore.errors import ParameterError
+from gearcore.base.errors import ParameterError
 from gearcore.geometry import CylindricalPair
-from gearcore.material import Material
+from gearcore.stiffness.material import Material
 from gearcore.stiffness import MeshStiffnessModel, TabulatedStiffness, gwma
 
 MM = 1e-3

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from gearcore.geometry import BevelPair, CylindricalPair
-from gearcore.material import Material
+from gearcore.stiffness.material import Material
 from gearcore.stiffness import MeshStiffnessModel, mesh_stiffness
 
 MM = 1e-3

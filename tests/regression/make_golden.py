@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from gearcore.geometry import BevelPair, CylindricalPair
-from gearcore.material import Material
+from gearcore.stiffness.material import Material
 from gearcore.stiffness import Chipping, RootCrack, Spall, mesh_stiffness
 
 MM = 1e-3

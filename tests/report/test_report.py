@@ -12,10 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from gearcore.cli import main
+from gearcore.app.cli import main
 from gearcore.dynamics.result import SimulationResult
-from gearcore.plotting import signal_label
-from gearcore.report import ReportData
+from gearcore.app.plotting import signal_label
+from gearcore.app.report import ReportData
 
 TWO_STAGE = str(Path(__file__).resolve().parents[2] / "system_models" / "two_stage_spur")
 FIGURES = {"summary", "time", "spectrum", "tsa", "envelope", "stiffness"}
@@ -98,7 +98,7 @@ def test_figures_have_titles_and_labelled_axes(page):
 
 
 def test_run_and_tvms_plots_use_the_labels(runs, tmp_path):
-    from gearcore.plotting import plot_result
+    from gearcore.app.plotting import plot_result
     files = plot_result(SimulationResult.from_csv(runs / "chipped.csv"), tmp_path / "plots")
     names = {p.name for p in files}
     sig = "stage2.pinion.y_acceleration_m_per_s2"
@@ -221,8 +221,8 @@ def test_page_in_headless_chromium(page, tmp_path):
 
 
 def test_fault_identity_is_read_as_data():
-    from gearcore.errors import ParameterError
-    from gearcore.report import parse_faults
+    from gearcore.base.errors import ParameterError
+    from gearcore.app.report import parse_faults
 
     info = {"meshes": {"stage2": {"faults": [{"kind": "chipping", "gear": "pinion", "tooth": 0}]},
                        "stage1": {"faults": []}}}

@@ -24,7 +24,7 @@ except ImportError as _exc:
     _MISSING = _exc
 
 from gearcore.dynamics.components import GearStage  # pure declarations
-from gearcore.material import Material
+from gearcore.stiffness.material import Material
 from gearcore.stiffness.faults import FAULT_TYPES, fault_fields
 from gearcore.stiffness.model_fields import (ALIASES, FEM_FIELDS, FOUNDATION, METHOD, PAIR_FIELDS,
                                              SLICES, STIFFNESS_SOURCE, TABLE_FIELDS, build_pair,

@@ -197,7 +197,7 @@ _SHARED: dict = {}
 
 def range_text(lo, hi) -> str:
     """A declared range for people: an open bound, declared as the nearest double inside it
-    (gearcore.fields.Field.fmu_min), reads as the bound it excludes: "(0.0, 0.5)"."""
+    (gearcore.base.fields.Field.fmu_min), reads as the bound it excludes: "(0.0, 0.5)"."""
     def near(x, toward):
         y = math.nextafter(x, toward)
         return y if len(repr(y)) < len(repr(x)) else None
@@ -216,13 +216,13 @@ def range_text(lo, hi) -> str:
 
 
 def field_var(fld, start=None, prefix: str = "", description: str | None = None) -> Var:
-    """The FMU parameter of a declared field (gearcore.fields.Field): name, type, SI unit,
+    """The FMU parameter of a declared field (gearcore.base.fields.Field): name, type, SI unit,
     range and description all from the declaration; ``start`` overrides its start value."""
     if fld.enumeration and start is not None:
         start = fld.to_fmu(start)
     text = description or fld.description
     if fld.enumeration:
-        from gearcore.fields import enum_items
+        from gearcore.base.fields import enum_items
         text += f" ({enum_items(fld.choices)})"
     return Var(prefix + fld.fmu, PARAMETER, fld.fmu_type, fld.fmu_start if start is None else start,
                fld.unit, text, fld.fmu_min, fld.fmu_max, fld.choices if fld.enumeration else (), fld.enum_name)
@@ -515,7 +515,7 @@ class GearcoreSlave(Fmi2Slave):
         # sets _unchecked; the fast path checks finiteness as values arrive
         if not self._unchecked:
             return
-        from gearcore.errors import StepRefused
+        from gearcore.base.errors import StepRefused
 
         values = self.values
         for name, unit, lo, hi in self._real_inputs:
@@ -689,7 +689,7 @@ class GearcoreSlave(Fmi2Slave):
             if v.items and enums.setdefault(v.enum, v.items) != v.items:
                 raise ValueError(f"{v.name}: type {v.enum} declared with other values {enums[v.enum]}")
         if enums:  # FMI 2.0: TypeDefinitions follows UnitDefinitions
-            from gearcore.fields import enum_items
+            from gearcore.base.fields import enum_items
 
             types = Element("TypeDefinitions")
             for name, items in sorted(enums.items()):
@@ -754,10 +754,10 @@ def rotational_port_vars(p, what, tau_start=0.0):
 
 
 def _step_refused():
-    """gearcore.errors.StepRefused, imported once (gearcore is bundled or the host's)."""
+    """gearcore.base.errors.StepRefused, imported once (gearcore is bundled or the host's)."""
     global _STEP_REFUSED
     if _STEP_REFUSED is None:
-        from gearcore.errors import StepRefused
+        from gearcore.base.errors import StepRefused
         _STEP_REFUSED = StepRefused
     return _STEP_REFUSED
 

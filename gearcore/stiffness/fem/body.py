@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from ...errors import ParameterError
+from ...base.errors import ParameterError
 
 #: Quadrature points across a Hertzian pressure patch, at least; the gear bodies take 8 per
 #: element the patch spans (the displacement's gradient jumps at element edges, so fewer

@@ -53,11 +53,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import ParameterError, mm, require
-from ...fields import check_fields
+from ...base.errors import ParameterError, mm, require
+from ...base.fields import check_fields
 from ...geometry.bevel import BevelPair
 from ...geometry.cylindrical import CylindricalPair
-from ...material import Material
+from ..material import Material
 from ..model_fields import FEM_FIELDS
 from . import body as _body  # noqa: F401  (bundled into FMUs with the rest of the method)
 from .outline import REFINED_NEIGHBOURS, GearOutline

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...errors import ParameterError, mm, require
+from ...base.errors import ParameterError, mm, require
 
 #: Growth of the element size with the distance from a refined feature (size per length).
 GRADING = 0.35

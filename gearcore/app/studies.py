@@ -16,7 +16,7 @@ double-contact maximum:
 
 Examples
 --------
->>> from gearcore.stiffness.fem.studies import STUDIES
+>>> from gearcore.app.studies import STUDIES
 >>> sorted(STUDIES)
 ['bore', 'center', 'mesh', 'methods', 'torque']
 """
@@ -35,7 +35,7 @@ REFERENCE_TORQUE = 100.0
 
 def table1_pair(gear_bore: float = 17.5 * MM, center_distance=None):
     """Seed 004 Table 1: 19/31 teeth, m 3.2 mm, 20 deg, b 38.1 mm; bores 17.5 mm (sec. 2.5.4)."""
-    from ...geometry import CylindricalPair
+    from ..geometry import CylindricalPair
 
     return CylindricalPair.from_teeth((19, 31), 3.2 * MM, 38.1 * MM,
                                       bore_radius=(17.5 * MM, gear_bore),
@@ -44,7 +44,7 @@ def table1_pair(gear_bore: float = 17.5 * MM, center_distance=None):
 
 def table1_material():
     """Seed 004 Table 1's steel: E = 206.8 GPa, nu = 0.3."""
-    from ...material import Material
+    from ..stiffness.material import Material
 
     return Material(206.8e9, 0.3)
 
@@ -92,8 +92,8 @@ STUDIES = {
 
 def run_case(case: Case, points_per_mesh: int = 64, cache_dir=None):
     """The mesh stiffness over one mesh period for one case."""
-    from ..mesh import MeshStiffnessModel
-    from .model import FemOptions, FemStiffnessModel
+    from ..stiffness.mesh import MeshStiffnessModel
+    from ..stiffness.fem.model import FemOptions, FemStiffnessModel
 
     pair = table1_pair(case.gear_bore, case.center_distance)
     mat = table1_material()
@@ -143,7 +143,7 @@ def study_table(name: str, results: dict) -> str:
 
 def plot_study(name: str, results: dict, path) -> list:
     """Curves of a study over one mesh period (PNG and SVG)."""
-    from ...plotting import _pyplot, save_figure, signal_label
+    from .plotting import _pyplot, save_figure, signal_label
 
     plt = _pyplot()
     lab = signal_label("mesh_stiffness_N_per_m")

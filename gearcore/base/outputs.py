@@ -14,7 +14,7 @@ Every command follows the same rules:
 * only a regular file is replaced: an output path that is a symbolic link, a FIFO, a device,
   a socket is refused (a rename would put a file in place of the node, and writing through a
   link would change what it points to), before the run and again just before the rename;
-* a problem is one :class:`~gearcore.errors.ParameterError` line naming the option, the path
+* a problem is one :class:`~gearcore.base.errors.ParameterError` line naming the option, the path
   and what is allowed.
 """
 

@@ -6,8 +6,8 @@ around every mesh harmonic with its sideband family, the time-synchronous averag
 faulty shaft with its difference signal and order spectrum, the envelope spectrum around
 the strongest mesh harmonic, the mesh stiffness over one revolution, and the condition
 indicators against the baseline.  All of it is computed by the library's own functions
-(:func:`gearcore.analysis.result_signature`, :mod:`gearcore.signals`); the figures are
-drawn by :mod:`gearcore.plotting`.  :func:`write_report` writes one self-contained HTML
+(:func:`gearcore.signals.analysis.result_signature`, :mod:`gearcore.signals`); the figures are
+drawn by :mod:`gearcore.app.plotting`.  :func:`write_report` writes one self-contained HTML
 page: every figure is a PNG data URI, the CSS is inline, and nothing is loaded at view time.
 
 Conventions: the angle of a shaft is integrated from its speed column
@@ -29,9 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .analysis import fault_text, result_signature
-from .errors import ParameterError
-from .signals import (
+from ..signals.analysis import fault_text, result_signature
+from ..base.errors import ParameterError
+from ..signals import (
     amplitude_spectrum,
     difference_signal,
     envelope_spectrum,
@@ -137,7 +137,7 @@ def locate_fault(result, mesh: str, rev_times, teeth: int, threshold: float = 0.
         (start, width) in degrees of the shaft from the revolution start, or ``None``
         when the column is missing or no tooth differs by 1 % of the mean stiffness.
     """
-    from .signals import residual_signal
+    from ..signals import residual_signal
 
     col = f"{mesh}.stiffness_N_per_m"
     rev_times = np.asarray(rev_times, dtype=float)
@@ -170,7 +170,7 @@ class ReportData:
         The analysed (faulty) result and the baseline (healthy) one or ``None``.
     signal : str
         The analysed column.
-    label : gearcore.plotting.SignalLabel
+    label : gearcore.app.plotting.SignalLabel
         Its display label.
     name, baseline_name : str
         Legend names (scenario names, else file names).
@@ -196,7 +196,7 @@ class ReportData:
         Two revolutions of the faulty shaft after the settling time, (start, end) s.
     same_grid : bool
         The baseline is sampled on the same time grid (the difference trace is drawn).
-    signature, baseline_signature : gearcore.analysis.SignalSignature
+    signature, baseline_signature : gearcore.signals.analysis.SignalSignature
         Lines, sidebands (of the faulty shaft) and indicators.
     spectrum, baseline_spectrum : gearcore.signals.Spectrum
         Amplitude spectra after the settling time.
@@ -314,7 +314,7 @@ class ReportData:
 
         Raises
         ------
-        gearcore.errors.ParameterError
+        gearcore.base.errors.ParameterError
             For a result without provenance, an unknown signal, a baseline of another system
             or sample rate, or a record without a whole revolution of the faulty shaft after
             the settling time.
@@ -685,7 +685,7 @@ def render_figures(view: ReportData, directory=None) -> list:
     -------
     list of dict
         Per figure: ``key``, ``title``, ``axes`` (title and labels of every axes, see
-        :func:`gearcore.plotting.axes_labels`), ``caption`` and ``png`` (bytes).
+        :func:`gearcore.app.plotting.axes_labels`), ``caption`` and ``png`` (bytes).
     """
     from . import plotting
 
@@ -721,7 +721,7 @@ def report_html(view: ReportData, paths=("", ""), figures: list | None = None) -
     -------
     str
     """
-    from . import __version__
+    from .. import __version__
 
     figures = render_figures(view) if figures is None else figures
     e = html.escape
@@ -812,13 +812,13 @@ def write_report(result_path, out, baseline_path=None, signal: str | None = None
 
     Raises
     ------
-    gearcore.errors.ParameterError
+    gearcore.base.errors.ParameterError
         For a missing or unreadable file, a baseline of another system, or an output that
         cannot be written.
     """
-    from .dynamics.result import SimulationResult
+    from ..dynamics.result import SimulationResult
 
-    from .outputs import check_file, write_text
+    from ..base.outputs import check_file, write_text
 
     out = check_file(out, "--out", inputs=[result_path, baseline_path])
     result = SimulationResult.from_csv(result_path)

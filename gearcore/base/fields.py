@@ -18,7 +18,7 @@ Examples
 >>> depth.from_file(-1, "fault[0].depth_mm")
 Traceback (most recent call last):
 ...
-gearcore.errors.ParameterError: fault[0].depth_mm = -1: must be a number > 0 mm
+gearcore.base.errors.ParameterError: fault[0].depth_mm = -1: must be a number > 0 mm
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 Files use engineering units with the unit in the key (``module_mm``, ``angle_deg``,
 ``youngs_modulus_GPa``); everything is converted to SI here and nowhere else.  Every
-problem is reported as one :class:`~gearcore.errors.ParameterError` naming the key.
+problem is reported as one :class:`~gearcore.base.errors.ParameterError` naming the key.
 """
 
 from __future__ import annotations
@@ -17,12 +17,12 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-from .errors import ParameterError
-from .geometry import BevelPair
+from ..base.errors import ParameterError
+from ..geometry import BevelPair
 from .material import Material
-from .stiffness import MeshStiffnessModel, TabulatedStiffness
-from .stiffness.faults import FAULT_TYPES, fault_fields
-from .stiffness.model_fields import (ALIASES, FEM_FIELDS, FOUNDATION, METHOD, PAIR_FIELDS, TABLE_FIELDS,
+from . import MeshStiffnessModel, TabulatedStiffness
+from .faults import FAULT_TYPES, fault_fields
+from .model_fields import (ALIASES, FEM_FIELDS, FOUNDATION, METHOD, PAIR_FIELDS, TABLE_FIELDS,
                                      SLICES, TRANSVERSE_PRESSURE_ANGLE, build_pair)
 
 DEG = math.pi / 180.0
@@ -65,7 +65,7 @@ def _check_keys(section: str, table: dict, allowed: dict) -> None:
 
 PAIR_KEYS_BY_NAME = {f.name: f for f in PAIR_FIELDS}
 #: The [pair] and [material] keys, from their declarations (gearcore.stiffness.model_fields,
-#: gearcore.material.Material.FIELDS).
+#: gearcore.stiffness.material.Material.FIELDS).
 PAIR_KEYS = {f.key: f for f in (*PAIR_FIELDS, TRANSVERSE_PRESSURE_ANGLE)}
 MATERIAL_KEYS = {f.key: f for f in Material.FIELDS}
 STIFFNESS_KEYS = {"slices": "face-width slices", "points_per_mesh": "samples per mesh period",
@@ -83,7 +83,7 @@ def fault_kinds() -> tuple:
 
 
 def fault_keys() -> dict:
-    """The file keys of each fault kind, from the kinds' declarations (gearcore.fields)."""
+    """The file keys of each fault kind, from the kinds' declarations (gearcore.base.fields)."""
     return {
         **{kind: {"kind"} | {f.key for f in cls.FIELDS} | {f.fraction_key for f in cls.FIELDS if f.fraction_key}
            for kind, cls in FAULT_TYPES.items()},
@@ -182,7 +182,7 @@ class StiffnessSpec:
         method = method or self.method
         fem = None
         if method == "fem":
-            from .stiffness.fem import FemOptions
+            from .fem import FemOptions
             fem = self.fem if self.fem is not None else FemOptions()
         try:
             return MeshStiffnessModel(self.pair, self.material, self.faults,
@@ -250,7 +250,7 @@ def parse_spec(data: dict, base_dir: Path | str = ".", path: Path | None = None)
     fem_given = _read("stiffness", opts, FEM_FIELDS)
     fem = None
     if fem_given or method == "fem":
-        from .stiffness.fem import FemOptions
+        from .fem import FemOptions
         fem = FemOptions(**fem_given)
     foundation = FOUNDATION.from_file(opts[FOUNDATION.key], f"stiffness.{FOUNDATION.key}") \
         if FOUNDATION.key in opts else FOUNDATION.default
@@ -390,7 +390,7 @@ def with_fem_overrides(spec: StiffnessSpec, load: str | None = None,
     (the ``tvms`` command's ``--fem-load`` and ``--torque``)."""
     if load is None and torque is None:
         return spec
-    from .stiffness.fem import FemOptions
+    from .fem import FemOptions
 
     fem = spec.fem if spec.fem is not None else FemOptions()
     try:

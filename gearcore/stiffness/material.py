@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from .fields import Field, check_fields
+from ..base.fields import Field, check_fields
 
 
 @dataclass(frozen=True)

@@ -14,11 +14,11 @@ import time
 import warnings
 from pathlib import Path
 
-from . import __version__
-from . import interrupt
-from .choices import COUPLINGS, ENGINES, KINDS
-from .errors import GearcoreError, InputError, ParameterError
-from .outputs import PLOT_SUFFIXES, check_file, check_folder, deferred_signals
+from .. import __version__
+from ..base import interrupt
+from ..base.choices import COUPLINGS, ENGINES, KINDS
+from ..base.errors import GearcoreError, InputError, ParameterError
+from ..base.outputs import PLOT_SUFFIXES, check_file, check_folder, deferred_signals
 
 EXIT_USAGE = 2
 
@@ -180,7 +180,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_tvms(args) -> int:
-    from .spec import load_spec, with_fem_overrides
+    from ..stiffness.spec import load_spec, with_fem_overrides
 
     out = check_file(args.out, "--out", inputs=[args.spec])
     if args.plot:
@@ -201,7 +201,7 @@ def _cmd_tvms(args) -> int:
         if len(methods) == 1:
             results[method].to_csv(out)
         else:
-            from .stiffness.compare import write_methods_csv
+            from ..stiffness.compare import write_methods_csv
             write_methods_csv(results, out)
     if args.plot:
         from .plotting import plot_mesh_stiffness, plot_mesh_stiffness_methods
@@ -216,14 +216,14 @@ def _cmd_tvms(args) -> int:
               f"samples, {models[m].layout.count if m == 'pe' else len(models[m].fem_model.groups)} "
               f"slices, {times[m]:.3f} s")
     if len(methods) > 1:
-        from .stiffness.compare import comparison_table
+        from ..stiffness.compare import comparison_table
         print(comparison_table(results))
     return 0
 
 
 def _cmd_tvms_study(args) -> int:
-    from .stiffness.fem.studies import STUDIES, plot_study, run_study, study_table
-    from .progress import Progress
+    from .studies import STUDIES, plot_study, run_study, study_table
+    from ..base.progress import Progress
 
     out = check_folder(args.out, "--out")
     if args.points_per_mesh < 4:
@@ -243,7 +243,7 @@ def _cmd_tvms_study(args) -> int:
 
 
 def _system_file(system) -> Path:
-    from .systems import system_dir
+    from ..scenario.systems import system_dir
 
     p = system_dir(system)
     return p / "system.toml" if p.is_dir() else p
@@ -251,14 +251,14 @@ def _system_file(system) -> Path:
 
 def _fmu_inputs() -> list:
     """The FMU files an fmi run or an export reads (an output must not replace one)."""
-    from .fmi.build import DEFAULT_FMU_DIR
+    from ..fmi.build import DEFAULT_FMU_DIR
 
     return [DEFAULT_FMU_DIR / f"Gearcore{k}.fmu" for k in KINDS]
 
 
 def _cmd_run(args) -> int:
-    from .scenario import run_scenario
-    from .progress import Progress
+    from ..scenario import run_scenario
+    from ..base.progress import Progress
 
     out = check_file(args.out, "--out", inputs=[_system_file(args.system),
                                                 *(_fmu_inputs() if args.engine == "fmi" else [])])
@@ -269,9 +269,9 @@ def _cmd_run(args) -> int:
         raise ParameterError("--duration", duration, "must be > 0 s")
     if args.sample_rate is not None and not args.sample_rate > 0:
         raise ParameterError("--sample-rate", args.sample_rate, "must be > 0 Hz")
-    from .dynamics.description import load_description
-    from .dynamics.result import CsvStream, SimulationResult
-    from .scenario import check_run_size
+    from ..dynamics.description import load_description
+    from ..dynamics.result import CsvStream, SimulationResult
+    from ..scenario import check_run_size
 
     defaults = load_description(_system_file(args.system)).defaults
     samples = check_run_size(defaults["duration"] if duration is None else duration,
@@ -319,8 +319,8 @@ def _partial_status(out, message: str) -> int:
 def _cmd_analyze(args) -> int:
     import json
 
-    from .analysis import result_signature
-    from .dynamics.result import SimulationResult
+    from ..signals.analysis import result_signature
+    from ..dynamics.result import SimulationResult
 
     result = SimulationResult.from_csv(args.result)
     sig = result_signature(result, args.signal, args.settle, args.mesh, args.harmonics, args.orders)
@@ -344,7 +344,7 @@ def _cmd_report(args) -> int:
 
 
 def _cmd_build_fmus(args) -> int:
-    from .fmi.build import KINDS, build_fmu
+    from ..fmi.build import KINDS, build_fmu
 
     out = check_folder(args.out, "--out")
     t0 = time.perf_counter()
@@ -356,9 +356,9 @@ def _cmd_build_fmus(args) -> int:
 
 
 def _cmd_export_ssp(args) -> int:
-    from .dynamics.description import load_description
-    from .fmi.build import DEFAULT_FMU_DIR
-    from .fmi.ssp import export_ssp
+    from ..dynamics.description import load_description
+    from ..fmi.build import DEFAULT_FMU_DIR
+    from ..fmi.ssp import export_ssp
 
     out = check_file(args.out, "--out", inputs=[_system_file(args.system), *_fmu_inputs()])
     desc = load_description(_system_file(args.system))
@@ -369,9 +369,9 @@ def _cmd_export_ssp(args) -> int:
 
 
 def _cmd_export_osp(args) -> int:
-    from .dynamics.description import load_description
-    from .fmi.build import DEFAULT_FMU_DIR
-    from .fmi.osp import export_osp
+    from ..dynamics.description import load_description
+    from ..fmi.build import DEFAULT_FMU_DIR
+    from ..fmi.osp import export_osp
 
     out = check_folder(args.out, "--out", inputs=[args.system])
     desc = load_description(_system_file(args.system))
@@ -386,12 +386,12 @@ def _cmd_export_osp(args) -> int:
 
 
 def _cmd_demo(args) -> int:
-    from .analysis import result_signature
-    from .scenario import run_scenario
+    from ..signals.analysis import result_signature
+    from ..scenario import run_scenario
     from .plotting import plot_result
-    from .progress import Progress
+    from ..base.progress import Progress
 
-    from .systems import system_dir
+    from ..scenario.systems import system_dir
 
     root = system_dir("two_stage_spur")
     if not args.duration > 0:
@@ -423,7 +423,7 @@ def _cmd_demo(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from .dataset import load_sweep, run_sweep
+    from ..dataset import load_sweep, run_sweep
 
     spec = load_sweep(args.sweep)
     res = run_sweep(spec, args.out, args.scheduler, args.workers, progress=not args.no_progress)

@@ -18,8 +18,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import ParameterError
-from .signals import (amplitude_spectrum, condition_indicators_from_tsa, mesh_sideband_table,
+from ..base.errors import ParameterError
+from . import (amplitude_spectrum, condition_indicators_from_tsa, mesh_sideband_table,
                       order_amplitudes, peak_near, time_synchronous_average)
 
 #: Level, dB re the mesh line, below which a sideband is not converged physics.  Measured on

@@ -10,14 +10,14 @@ from __future__ import annotations
 import math
 import time
 
-from .dynamics.description import load_description
-from .dynamics.plausibility import check_operating_point
-from .dynamics.reference import ReferenceModel
-from .dynamics.result import SimulationResult
-from .errors import ParameterError
+from ..dynamics.description import load_description
+from ..dynamics.plausibility import check_operating_point
+from ..dynamics.reference import ReferenceModel
+from ..dynamics.result import SimulationResult
+from ..base.errors import ParameterError
 from .systems import system_dir as resolve
 
-from .choices import ENGINES  # noqa: E402
+from ..base.choices import ENGINES  # noqa: E402
 
 
 def mesh_kinematics(model: ReferenceModel) -> dict:
@@ -111,8 +111,8 @@ def run_scenario(system_dir, scenario: str = "healthy", engine: str = "reference
     model = ReferenceModel(system)  # built once: operating point, plausibility, both engines
     check_operating_point(model)
     if engine == "fmi":
-        from .fmi.build import DEFAULT_FMU_DIR, build_all
-        from .fmi.master import CoSimulation
+        from ..fmi.build import DEFAULT_FMU_DIR, build_all
+        from ..fmi.master import CoSimulation
 
         fmu_dir = DEFAULT_FMU_DIR if fmu_dir is None else fmu_dir
         build_all(fmu_dir)

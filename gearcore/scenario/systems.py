@@ -9,10 +9,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .errors import ParameterError
+from ..base.errors import ParameterError
 
-_PACKAGED = Path(__file__).resolve().parent / "_systems"
-_CHECKOUT = Path(__file__).resolve().parents[1] / "system_models"
+_PACKAGED = Path(__file__).resolve().parents[1] / "_systems"
+_CHECKOUT = Path(__file__).resolve().parents[2] / "system_models"
 
 
 def names() -> list:

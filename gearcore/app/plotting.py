@@ -223,7 +223,7 @@ def save_figure(fig, stem, formats=("png", "svg"), dpi: int = 110) -> list:
 
 def _atomic_savefig(fig, path, dpi) -> None:
     """Save in the format of the suffix through a temporary file renamed over ``path``."""
-    from .outputs import atomic_path
+    from ..base.outputs import atomic_path
 
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=dpi, format=Path(path).suffix[1:].lower())
@@ -286,7 +286,7 @@ def _legend(ax, inside: bool = False, **kw):
 
 
 # ---------------------------------------------------------------------------------------
-# The report's figures (``view`` is a gearcore.report.ReportData)
+# The report's figures (``view`` is a gearcore.app.report.ReportData)
 # ---------------------------------------------------------------------------------------
 
 
@@ -302,7 +302,7 @@ def summary_figure(view):
 
     Parameters
     ----------
-    view : gearcore.report.ReportData
+    view : gearcore.app.report.ReportData
 
     Returns
     -------
@@ -418,7 +418,7 @@ def time_figure(view):
 
     Parameters
     ----------
-    view : gearcore.report.ReportData
+    view : gearcore.app.report.ReportData
 
     Returns
     -------
@@ -504,7 +504,7 @@ def spectrum_figure(view):
 
     Parameters
     ----------
-    view : gearcore.report.ReportData
+    view : gearcore.app.report.ReportData
 
     Returns
     -------
@@ -596,7 +596,7 @@ def tsa_figure(view):
 
     Parameters
     ----------
-    view : gearcore.report.ReportData
+    view : gearcore.app.report.ReportData
 
     Returns
     -------
@@ -665,7 +665,7 @@ def envelope_figure(view):
 
     Parameters
     ----------
-    view : gearcore.report.ReportData
+    view : gearcore.app.report.ReportData
 
     Returns
     -------
@@ -717,7 +717,7 @@ def stiffness_figure(view):
 
     Parameters
     ----------
-    view : gearcore.report.ReportData
+    view : gearcore.app.report.ReportData
 
     Returns
     -------
