@@ -292,7 +292,7 @@ def _cmd_run(args) -> int:
         stream.abandon()
         raise
     if args.plot:
-        from .plotting import plot_result
+        from .report import plot_result
         plot_result(SimulationResult.from_csv(out), args.plot)
     info = result.info
     line = (f"{info['system']}/{info['scenario']} ({info['engine']}): {stream.samples} samples, "
@@ -388,7 +388,7 @@ def _cmd_export_osp(args) -> int:
 def _cmd_demo(args) -> int:
     from ..signals.analysis import result_signature
     from ..scenario import run_scenario
-    from .plotting import plot_result
+    from .report import plot_result
     from ..base.progress import Progress
 
     from ..scenario.systems import system_dir

@@ -841,42 +841,6 @@ def file_stem(name: str, limit: int = 120) -> str:
     return stem or "signal"
 
 
-def plot_result(result, directory, signal: str | None = None, settle: float | None = None) -> list:
-    """Time and spectrum plots of a simulation result; returns the files written.
-
-    ``<signal>_time.png``/``.svg``: :func:`time_figure` (the record, a zoom on two
-    revolutions of the faulty shaft with the faulty tooth's passes, the DTE);
-    ``<signal>_spectrum.png``/``.svg``: :func:`spectrum_figure` (floor-based log scale,
-    a zoom on every mesh harmonic with its sideband family).
-
-    Parameters
-    ----------
-    result : gearcore.dynamics.result.SimulationResult
-    directory : str or Path
-        Output folder (created).
-    signal : str, optional
-        Column to plot (default: the system's measured signal).
-    settle : float, optional
-        Start-up time left out of the spectrum (default: the system's).
-
-    Returns
-    -------
-    list of Path
-    """
-    from .report import ReportData
-
-    plt = _pyplot()
-    out = Path(directory)
-    out.mkdir(parents=True, exist_ok=True)
-    view = ReportData.build(result, None, signal, settle)
-    files = []
-    for kind, make in (("time", time_figure), ("spectrum", spectrum_figure)):
-        fig = make(view)
-        files += save_figure(fig, out / f"{file_stem(view.signal)}_{kind}")
-        plt.close(fig)
-    return files
-
-
 def plot_mesh_stiffness_methods(results: dict, path, title: str = "") -> list:
     """Mesh stiffness curves of several methods (e.g. potential energy and finite elements)
     over the revolution, and a zoom on three mesh periods around the largest loss.

@@ -706,6 +706,42 @@ def render_figures(view: ReportData, directory=None) -> list:
     return out
 
 
+def plot_result(result, directory, signal: str | None = None, settle: float | None = None) -> list:
+    """Time and spectrum plots of a simulation result; returns the files written.
+
+    ``<signal>_time.png``/``.svg``: :func:`gearcore.app.plotting.time_figure` (the record, a zoom on two
+    revolutions of the faulty shaft with the faulty tooth's passes, the DTE);
+    ``<signal>_spectrum.png``/``.svg``: :func:`gearcore.app.plotting.spectrum_figure` (floor-based log scale,
+    a zoom on every mesh harmonic with its sideband family).
+
+    Parameters
+    ----------
+    result : gearcore.dynamics.result.SimulationResult
+    directory : str or Path
+        Output folder (created).
+    signal : str, optional
+        Column to plot (default: the system's measured signal).
+    settle : float, optional
+        Start-up time left out of the spectrum (default: the system's).
+
+    Returns
+    -------
+    list of Path
+    """
+    from . import plotting
+
+    plt = plotting._pyplot()
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    view = ReportData.build(result, None, signal, settle)
+    files = []
+    for kind, make in (("time", plotting.time_figure), ("spectrum", plotting.spectrum_figure)):
+        fig = make(view)
+        files += plotting.save_figure(fig, out / f"{plotting.file_stem(view.signal)}_{kind}")
+        plt.close(fig)
+    return files
+
+
 def report_html(view: ReportData, paths=("", ""), figures: list | None = None) -> str:
     """The self-contained HTML page of a report.
 

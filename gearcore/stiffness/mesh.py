@@ -255,12 +255,12 @@ class MeshStiffnessModel:
         self._check_faults()
         self._build_tables()
         if fem is not None:
-            from .fem import FemStiffnessModel
-
+            # the options build their model: the finite elements sit above this module
+            require(callable(getattr(fem, "model", None)), "fem", type(fem).__name__,
+                    "must be a gearcore.stiffness.fem.FemOptions")
             # refuses at once what the finite elements cannot represent
             # helical pairs: the same face slices as this model's layout
-            self.fem_model = FemStiffnessModel(pair, self.material, self.faults, fem,
-                                               self.layout.count, checked=True)
+            self.fem_model = fem.model(pair, self.material, self.faults, self.layout.count)
 
     # --- set-up -------------------------------------------------------------------
     def _default_slices(self) -> int:

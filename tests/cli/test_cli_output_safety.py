@@ -143,7 +143,7 @@ def test_a_second_signal_waits_until_a_result_is_in_place():
 def test_plot_file_names_stay_inside_the_folder(tmp_path):
     # a component named "/abs/path" or "../x" names a signal, and the plot files after it
     from gearcore.dynamics.result import SimulationResult
-    from gearcore.app.plotting import plot_result
+    from gearcore.app.report import plot_result
 
     out = tmp_path / "r.csv"
     assert main(["run", "two_stage_spur", "--duration", "0.3", "--out", str(out)]) == 0

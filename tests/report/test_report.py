@@ -98,7 +98,7 @@ def test_figures_have_titles_and_labelled_axes(page):
 
 
 def test_run_and_tvms_plots_use_the_labels(runs, tmp_path):
-    from gearcore.app.plotting import plot_result
+    from gearcore.app.report import plot_result
     files = plot_result(SimulationResult.from_csv(runs / "chipped.csv"), tmp_path / "plots")
     names = {p.name for p in files}
     sig = "stage2.pinion.y_acceleration_m_per_s2"

@@ -135,6 +135,13 @@ class FemOptions:
         require(hb >= hf, "coarse_size", hb, f"must be >= fillet_size {mm(hf)}")
         return hc, hf, hb, a
 
+    def model(self, pair, material, faults, slices):
+        """The :class:`FemStiffnessModel` these options describe, for a pair the caller has
+        checked already (:class:`gearcore.stiffness.mesh.MeshStiffnessModel` asks for it this
+        way, so the potential-energy module needs no import of the finite elements above it).
+        """
+        return FemStiffnessModel(pair, material, faults, self, slices, checked=True)
+
 
 class FemStiffnessModel:
     """Finite-element mesh stiffness of a spur, helical or straight bevel pair.
