@@ -14,7 +14,7 @@ Two pythonfmu 0.7 defects shape this harness (see the test modules for reproduct
   the one-line reason with status fmi2Error (3) under ``logStatusError`` first.  A true
   fmi2Error return is impossible with pythonfmu 0.7: a failing
   fmi2ExitInitializationMode returns fmi2Fatal (4); a failing step returns fmi2Discard (2)
-  since commit 0d6b2bf (``do_step`` logs and returns False instead of raising).
+  (``do_step`` logs and returns False instead of raising).
   ``handle_py_exception`` also releases the instance's Python objects (``cleanPyObject``)
   without clearing the pointers, so any later call on a *fatal* instance -- fmi2Terminate,
   fmi2Reset, even fmi2FreeInstance -- touches freed objects and can crash the host
@@ -28,7 +28,7 @@ Two pythonfmu 0.7 defects shape this harness (see the test modules for reproduct
   dict, and findClass leaks the re-executed script's classes (an MRO list it never
   releases), so each instantiation nets +(functions in the script) - 1 references.  A
   slave script without a function of its own -- ``GearcoreMotor.py`` and
-  ``GearcoreLoad.py`` before commit 8eb6eac -- loses its module dict at the first
+  ``GearcoreLoad.py`` once were -- loses its module dict at the first
   instantiation, and the second instantiation in the process reads freed memory ("Failed
   to instantiate model", ``free(): invalid pointer`` or SIGSEGV).
   Since the FMUs run an entry script (``resources/Gearcore<Kind>Entry.py``, named in

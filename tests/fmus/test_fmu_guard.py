@@ -248,7 +248,7 @@ def state_of_another_instance_of_the_same_fmu(g):
     assert status == OK
     other = Guarded(g.model)
     status = other("SetFMUstate", state)
-    assert status in (OK, ERROR), status   # STRICTER (Python side, main a89c9f8): OK
+    assert status in (OK, ERROR), status   # STRICTER (the Python-side restore): OK
     if status == OK:
         assert other.step(3e-4) == OK      # it continues in stepComplete, as g was
     g.free()

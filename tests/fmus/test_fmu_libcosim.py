@@ -7,7 +7,7 @@ libcosim calls the FMUs from its worker threads: pythonfmu takes the GIL around 
 without pinning libcosim to one thread.
 
 Failures are run in subprocesses.  A failing step is fmi2Discard (GearcoreSlave.do_step
-returns False since commit 0d6b2bf): libcosim reports it and tears down cleanly.  A failing
+logs and returns False instead of raising): libcosim reports it and tears down cleanly.  A failing
 fmi2ExitInitializationMode is still fmi2Fatal (pythonfmu 0.7 turns every exception into
 fmi2Fatal), and libcosim 0.11 then aborts the host.
 """
@@ -229,7 +229,7 @@ def test_libcosim_reports_a_failing_step_and_tears_down(run_script):
     # the step that fails returns False with the model error, the FMU's own one-line
     # message (naming the input) reaches libcosim's log, and destroying the execution
     # (fmi2Terminate, fmi2FreeInstance on the discarded instance) leaves the host running.
-    # Before 0d6b2bf the step was fmi2Fatal and this teardown touched the Python objects
+    # A raising step would be fmi2Fatal, and this teardown would touch the Python objects
     # pythonfmu had released (SIGSEGV, depending on the heap layout).
     res = run_script("MODE = 'step'\n" + FAIL_SCRIPT)
     assert res.returncode == 0 and "DONE" in res.stdout, (res.returncode, res.stdout[-1500:], res.stderr[-1500:])

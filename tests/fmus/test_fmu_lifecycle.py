@@ -4,7 +4,7 @@ FMU state, and failures that must leave the host running.
 With pythonfmu 0.7 a true fmi2Error (3) return is impossible: every Python exception
 becomes cppfmu::FatalError in its C++ handle_py_exception, so a failing
 fmi2ExitInitializationMode returns fmi2Fatal (4); a failing step returns fmi2Discard (2)
-because GearcoreSlave.do_step logs and returns False (commit 0d6b2bf).  Our slaves log the
+because GearcoreSlave.do_step logs and returns False instead of raising.  Our slaves log the
 reason with status fmi2Error under logStatusError; the tests check the failing status,
 that the message names the offending variable, and that the host carries on.  After
 fmi2Fatal an instance is abandoned (FMI 2.0: no further call; pythonfmu 0.7 has released
@@ -92,7 +92,7 @@ print("DONE", flush=True)
 def test_reinstantiation_in_a_fresh_process(run_script, kinds):
     # No harness workaround here (conftest pin_slave_modules is not applied): pythonfmu 0.7's
     # findClass over-releases the slave module's __dict__ at every fmi2Instantiate; a slave
-    # script without functions of its own (Motor/Load before commit 8eb6eac) then loses its
+    # script without functions of its own (as Motor/Load were once) then loses its
     # module dict at the first instance and crashes the host at the second.
     body = f"KINDS = {kinds!r}\nSTART = {START!r}\nOUTPUT = {OUTPUT!r}\n" + LIFECYCLE_SCRIPT
     res = run_script(body)

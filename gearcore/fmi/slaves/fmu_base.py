@@ -271,7 +271,7 @@ def slave_entry(module: str, namespace: dict) -> type:
        per instantiation, made up until now only by the leaked classes' methods (whose
        globals it is).  A script whose classes define no function loses its namespace at
        its first instantiation and the host crashes at the second (the "stub slave"
-       segfault, the Motor/Load crash of commit 8eb6eac).
+       segfault that Motor and Load scripts without a function of their own caused).
 
     So the script pythonfmu runs is a three-line entry (``resources/Gearcore<Kind>Entry.py``,
     written by ``gearcore/fmi/build.py``) that only binds the real slave class, imported once
