@@ -1,6 +1,6 @@
 """Co-simulate any seed system from its FMUs in a plain FMPy loop: a master to copy.
 
-    python system_models/cosim_fmpy.py SYSTEM_DIR [SCENARIO] [--gauss-seidel] [--duration S]
+    python system_models/cosim_fmpy.py SYSTEM_DIR [SCENARIO] [--gauss-seidel] [--duration S] [--fmu NAME=PATH]
     python system_models/cosim_fmpy.py system_models/two_stage_spur chipped
 
 The loop below uses FMPy's documented low-level API only (FMU2Slave: instantiate,
@@ -13,11 +13,17 @@ shaft, "partials" = a compliance's stiffness and damping, "motion" = a body's mo
 compliance's monitoring outputs).  Every body computes its shaft and bearing forces itself
 (docs/architecture.md, "Coupling"), so Jacobi (every FMU from the values at the step start,
 the default) and Gauss-Seidel (each FMU from the newest values) both hold at the sampling
-step.  To run your own FMU for a component, put its path in FMU_FILES below: it needs the
-variables of the gearcore FMU it replaces (documentation/index.html in each FMU).
+step.  To run your own FMU for a component, pass its path in ``fmu_files`` (``--fmu
+NAME=PATH``): it needs the variables of the gearcore FMU it replaces
+(documentation/index.html in each FMU).
+
+The loop is :func:`cosimulate`; the tests import it (tests/cosim/test_plain_masters.py), so
+what you copy is what is tested.
 """
 
 import argparse
+import os
+import tempfile
 import warnings
 from pathlib import Path
 
@@ -31,75 +37,121 @@ from gearcore.dynamics.reference import ReferenceModel
 from gearcore.fmi.build import DEFAULT_FMU_DIR, build_all
 from gearcore.fmi.master import KIND_OF, component_parameters, fmu_connections, initial_inputs
 
-FMU_FILES = {}  # component name -> your FMU file
 
-parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-parser.add_argument("system", help="folder holding system.toml")
-parser.add_argument("scenario", nargs="?", default="healthy")
-parser.add_argument("--gauss-seidel", action="store_true", help="step the FMUs one after the other")
-parser.add_argument("--duration", type=float, help="simulated time, s (default: the system's)")
-args = parser.parse_args()
+def cosimulate(system, fs, duration, fmu_dir=DEFAULT_FMU_DIR, fmu_files=None, gauss_seidel=False,
+               verbose=False):
+    """Run ``system`` from its FMUs in a plain loop at the communication step 1/``fs``.
 
-desc = load_description(args.system)
-with warnings.catch_warnings():
-    warnings.simplefilter("ignore")
-    system = desc.build(args.scenario)
-fs = desc.defaults["sample_rate"]
-duration = args.duration or desc.defaults["duration"]
-build_all(DEFAULT_FMU_DIR)
-reference = ReferenceModel(system)          # the operating point the FMUs start from
-starts = initial_inputs(reference)
+    Parameters
+    ----------
+    system : gearcore.dynamics.system.System
+    fs : float
+        Sample rate and communication rate, Hz.
+    duration : float
+        Simulated time, s.
+    fmu_dir : path
+        Folder of the built gearcore FMUs (``Gearcore<Kind>.fmu``).
+    fmu_files : dict, optional
+        Component name -> an FMU file of your own for that component.
+    gauss_seidel : bool
+        Step the FMUs one after the other, each from the newest outputs (default Jacobi).
+    verbose : bool
+        Print the FMU of each component and the wiring.
 
-fmus, vr = {}, {}
-for name, comp in system.components.items():
-    path = str(FMU_FILES.get(name, DEFAULT_FMU_DIR / f"Gearcore{KIND_OF[type(comp)]}.fmu"))
-    md = read_model_description(path)
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
-                    instanceName=name)
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    vr[name] = {v.name: v.valueReference for v in md.modelVariables}
-    values = {**component_parameters(reference, name, comp), **starts.get(name, {})}
-    if KIND_OF[type(comp)] in ("Motor", "GearMesh", "Load"):
-        values["sensor_cutoff"] = SENSOR_CUTOFF_RATIO * fs   # anti-aliasing for sampling at fs
-    for key, value in values.items():
-        if isinstance(value, str):
-            fmu.setString([vr[name][key]], [value])
-        elif isinstance(value, (int, np.integer)):
-            fmu.setInteger([vr[name][key]], [int(value)])
-        else:
-            fmu.setReal([vr[name][key]], [float(value)])
-    fmus[name] = fmu
-    print(f"{name:14s} {Path(path).name}")
-for fmu in fmus.values():
-    fmu.exitInitializationMode()
-
-wires = [(s, vr[s][sv], d, vr[d][dv]) for s, sv, d, dv, _ in fmu_connections(system)]
-for s, sv, d, dv, role in fmu_connections(system):
-    print(f"  {s}.{sv} -> {d}.{dv}  ({role})")
-meshes = list(system.stages)
-n, h = int(round(duration * fs)), 1.0 / fs
-dte = np.empty((n, len(meshes)))
-for k in range(n):
-    dte[k] = [fmus[m].getReal([vr[m]["dte"]])[0] for m in meshes]
-    if args.gauss_seidel:
-        for name, fmu in fmus.items():
-            for s, sv, d, dv in wires:
-                if d == name:
-                    fmu.setReal([dv], fmus[s].getReal([sv]))
-            fmu.doStep(k * h, h)
-    else:
-        values = [(d, dv, fmus[s].getReal([sv])[0]) for s, sv, d, dv in wires]
-        for d, dv, x in values:
-            fmus[d].setReal([dv], [x])
+    Returns
+    -------
+    reference : gearcore.dynamics.reference.ReferenceModel
+        The model whose operating point the FMUs start from.
+    dte : dict
+        Mesh name -> its DTE at every communication point, m.
+    """
+    fmu_files = fmu_files or {}
+    reference = ReferenceModel(system)          # the operating point the FMUs start from
+    starts = initial_inputs(reference)
+    fmus, vr, unzipped = {}, {}, {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, comp in system.components.items():
+            path = str(fmu_files.get(name, Path(fmu_dir) / f"Gearcore{KIND_OF[type(comp)]}.fmu"))
+            if path not in unzipped:                # one extraction per FMU file
+                unzipped[path] = extract(path, os.path.join(tmp, str(len(unzipped))))
+            md = read_model_description(path)
+            fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped[path],
+                            modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+            fmu.instantiate()
+            fmu.setupExperiment(startTime=0.0)
+            fmu.enterInitializationMode()
+            vr[name] = {v.name: v.valueReference for v in md.modelVariables}
+            values = {**component_parameters(reference, name, comp), **starts.get(name, {})}
+            if KIND_OF[type(comp)] in ("Motor", "GearMesh", "Load"):
+                values["sensor_cutoff"] = SENSOR_CUTOFF_RATIO * fs   # anti-aliasing for sampling at fs
+            for key, value in values.items():
+                if isinstance(value, str):
+                    fmu.setString([vr[name][key]], [value])
+                elif isinstance(value, bool):
+                    fmu.setBoolean([vr[name][key]], [value])
+                elif isinstance(value, (int, np.integer)):
+                    fmu.setInteger([vr[name][key]], [int(value)])
+                else:
+                    fmu.setReal([vr[name][key]], [float(value)])
+            fmus[name] = fmu
+            if verbose:
+                print(f"{name:14s} {Path(path).name}")
         for fmu in fmus.values():
-            fmu.doStep(k * h, h)
-for fmu in fmus.values():
-    fmu.terminate()
-    fmu.freeInstance()
+            fmu.exitInitializationMode()
 
-out = Path(f"cosim_{system.name}_{args.scenario}.csv")
-np.savetxt(out, np.column_stack([np.arange(n) / fs, dte]), delimiter=",", comments="",
-           header=",".join(["time_s", *[f"{m}.dte_m" for m in meshes]]))
-print(f"{n} samples of {', '.join(meshes)} DTE written to {out}")
+        wires = [(s, vr[s][sv], d, vr[d][dv]) for s, sv, d, dv, _ in fmu_connections(system)]
+        if verbose:
+            for s, sv, d, dv, role in fmu_connections(system):
+                print(f"  {s}.{sv} -> {d}.{dv}  ({role})")
+        n, h = int(round(duration * fs)), 1.0 / fs
+        dte = {m: np.empty(n) for m in system.stages}
+        for k in range(n):
+            for m in dte:
+                dte[m][k] = fmus[m].getReal([vr[m]["dte"]])[0]
+            if gauss_seidel:
+                for name, fmu in fmus.items():
+                    for s, sv, d, dv in wires:
+                        if d == name:
+                            fmu.setReal([dv], fmus[s].getReal([sv]))
+                    fmu.doStep(k * h, h)
+            else:
+                values = [(d, dv, fmus[s].getReal([sv])[0]) for s, sv, d, dv in wires]
+                for d, dv, x in values:
+                    fmus[d].setReal([dv], [x])
+                for fmu in fmus.values():
+                    fmu.doStep(k * h, h)
+        for fmu in fmus.values():
+            fmu.terminate()
+            fmu.freeInstance()
+    return reference, dte
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("system", help="folder holding system.toml")
+    parser.add_argument("scenario", nargs="?", default="healthy")
+    parser.add_argument("--gauss-seidel", action="store_true", help="step the FMUs one after the other")
+    parser.add_argument("--duration", type=float, help="simulated time, s (default: the system's)")
+    parser.add_argument("--fmu", action="append", default=[], metavar="NAME=PATH",
+                        help="an FMU of your own for component NAME")
+    args = parser.parse_args(argv)
+
+    desc = load_description(args.system)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        system = desc.build(args.scenario)
+    fs = desc.defaults["sample_rate"]
+    build_all(DEFAULT_FMU_DIR)
+    own = dict(item.split("=", 1) for item in args.fmu)
+    _, dte = cosimulate(system, fs, args.duration or desc.defaults["duration"], DEFAULT_FMU_DIR, own,
+                        args.gauss_seidel, verbose=True)
+    meshes = list(dte)
+    n = len(dte[meshes[0]])
+    out = Path(f"cosim_{system.name}_{args.scenario}.csv")
+    np.savetxt(out, np.column_stack([np.arange(n) / fs, *dte.values()]), delimiter=",", comments="",
+               header=",".join(["time_s", *[f"{m}.dte_m" for m in meshes]]))
+    print(f"{n} samples of {', '.join(meshes)} DTE written to {out}")
+
+
+if __name__ == "__main__":
+    main()

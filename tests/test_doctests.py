@@ -1,21 +1,29 @@
-"""The doctest examples of the public entry points run (ROSS habit: examples that cannot rot)."""
+"""The docstring examples of every gearcore module run as tests: pytest collects the package
+with ``--doctest-modules`` (pyproject.toml), so an example added anywhere runs without an
+allow-list, and one that rots fails the suite."""
 
 from __future__ import annotations
 
-import doctest
-import importlib
+import sys
 from pathlib import Path
 
-import pytest
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
 
-MODULES = ["gearcore.stiffness.mesh", "gearcore.stiffness.faults", "gearcore.geometry.cylindrical", "gearcore.dynamics.description",
-           "gearcore.scenario"]
+REPO = Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.parametrize("name", MODULES)
-def test_doctests(name, monkeypatch):
-    monkeypatch.chdir(Path(__file__).resolve().parents[1])  # the examples use repository paths
-    module = importlib.import_module(name)
-    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
-    assert result.attempted > 0, f"{name} has no examples"
-    assert result.failed == 0
+def test_pytest_collects_every_module_of_the_package_for_doctests():
+    config = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["pytest"]["ini_options"]
+    assert "--doctest-modules" in config["addopts"].split()
+    assert "gearcore" in config["testpaths"]
+    # what the root conftest leaves out is package data pythonfmu runs, never a module with examples
+    namespace = {"__file__": str(REPO / "conftest.py")}
+    exec((REPO / "conftest.py").read_text(), namespace)
+    for ignored in namespace["collect_ignore"]:
+        folder = REPO / ignored
+        assert not (folder / "__init__.py").exists(), f"{ignored} is a package: its doctests must run"
+        assert not any(">>>" in p.read_text() for p in folder.rglob("*.py")), \
+            f"{ignored} holds examples that no test would run"

@@ -27,8 +27,8 @@ def comparison_table(results: dict) -> str:
     >>> import numpy as np
     >>> a = SimpleNamespace(stiffness=np.array([1e8, 2e8]), healthy_stiffness=np.array([1e8, 2e8]))
     >>> b = SimpleNamespace(stiffness=np.array([1.1e8, 2e8]), healthy_stiffness=np.array([1.1e8, 2e8]))
-    >>> print(comparison_table({"pe": a, "fem": b}).splitlines()[2])
-    fem     1.5500e+08  1.1000e+08  2.0000e+08  +3.33 %  +10.00 %  +0.00 %
+    >>> print(comparison_table({"pe": a, "fem": b}).splitlines()[3])
+    fem      1.5500e+08  1.1000e+08  2.0000e+08  +3.33 %  +10.00 %  +0.00 %
     """
     names = list(results)
     feats = {n: _features(results[n]) for n in names}
