@@ -3,8 +3,8 @@
 For the two-stage gearbox (healthy and broken) and the helical pair with a broken tooth,
 prints the relative RMS difference of every mesh DTE between the FMU co-simulation and the
 monolithic reference engine (plainly sampled at the same instants), after 0.1 s, for
-communication steps 1/51200 to 1/6400 s, and the wall time.  The README's step table
-comes from this script: ``python benchmarks/cosim_step_accuracy.py``.
+communication steps 1/51200 to 1/6400 s, and the wall time:
+``python benchmarks/cosim_step_accuracy.py``.
 """
 
 from __future__ import annotations

@@ -1,5 +1,6 @@
 """Fault signatures of seed 004's gearbox with both stages' stiffness by the analytical
-method and by finite elements (R-FEM): the README's table.
+method and by finite elements (R-FEM): the table of docs/validation.md, "Fault signatures by
+both stiffness methods".
 
     python benchmarks/fem_signatures.py [--duration 1.0] [--engine reference]
 

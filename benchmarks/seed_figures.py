@@ -1,9 +1,9 @@
-"""Print every seed-signature figure the README quotes (section "What the seeds reported").
+"""Print every seed-signature figure of docs/validation.md, "What the seeds reported".
 
-    cd /work/wt-dyn && PYTHONPATH=$PWD python benchmarks/seed_figures.py
+    python benchmarks/seed_figures.py
 
 The runs and the signal processing are those of tests/literature/test_seed_dynamics.py
-(imported from there, so the README, the tests and this script read the same numbers):
+(imported from there, so the docs, the tests and this script read the same numbers):
 each scenario over its description's duration with the engine's default sampling,
 after its settling time.  Units are printed with every figure.
 """

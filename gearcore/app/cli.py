@@ -455,7 +455,7 @@ def _signature_table(sigs: dict) -> str:
         vals = [s.mesh(m).indicator_text(key) for s in sigs.values()]
         lines.append(f"{m + ' ' + key:44s}" + "".join(f"{v:>14s}" for v in vals))
     lines.append("(< N dB: a sideband below its floor, N dB under its mesh line; < x: SER below what "
-                 "sidebands at the floor give; see README, \"The demo's table\")")
+                 "sidebands at the floor give; see docs/validation.md, \"The demo's table\")")
     return "\n".join(lines)
 
 

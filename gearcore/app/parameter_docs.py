@@ -40,8 +40,8 @@ def render() -> str:
            "## Components\n",
            "A component of a system file is a `[components.<name>]` table with its `type`;",
            "`--set <name>.<key>=<value>` overrides one key.  The GearStage's pair, material and",
-           "stiffness options are its `pair`, `material` and `stiffness` sub-tables (README,",
-           "\"Specification files\").\n"]
+           "stiffness options are its `pair`, `material` and `stiffness` sub-tables",
+           "([usage.md](usage.md), \"Specification file\").\n"]
     for cls, extra in ((Motor, TorqueLaw), (Load, TorqueLaw), (Shaft, None), (Bearing, None),
                        (GearStage, None)):
         doc = (cls.__doc__ or "").strip().splitlines()[0]

@@ -6,7 +6,7 @@ Every command follows the same rules:
   must not be an existing folder (for a file) or an existing file (for a folder), must not
   be one of the command's inputs, and must carry an allowed suffix where there is a choice
   (plots: .png, .svg, .pdf);
-* an existing output file is replaced (documented in the README); the replacement is
+* an existing output file is replaced (documented in docs/usage.md); the replacement is
   atomic: the data go to a temporary file of a unique name in the same folder, which is
   renamed over the target only once complete, so a reader never sees a half-written file, an
   interrupted or failed write (a full disk) leaves the previous file as it was and no

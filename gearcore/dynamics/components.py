@@ -156,6 +156,8 @@ class Motor:
     law : TorqueLaw
         Driving torque against speed.
 
+    Notes
+    -----
     Ports: ``flange`` (rotational).
     """
 
@@ -181,6 +183,8 @@ class Load:
     law : TorqueLaw
         Resisting torque against speed (positive values brake the shaft).
 
+    Notes
+    -----
     Ports: ``flange`` (rotational).
     """
 
@@ -206,6 +210,8 @@ class Shaft:
     damping : float
         Torsional damping, N.m.s/rad.
 
+    Notes
+    -----
     Ports: ``flange_a``, ``flange_b``; torque k (phi_a - phi_b) + c (w_a - w_b) acts
     against flange a and on flange b.
     """
@@ -237,6 +243,8 @@ class Bearing:
     damping : float
         Support damping in every direction, N.s/m.
 
+    Notes
+    -----
     Ports: ``body`` (translational, the directions of the gear it is connected to).
     """
 

@@ -514,7 +514,7 @@ class CoSimulation:
         harmonics 4-6 reach seed 004's stage-2 pinion 0.8-2.9 dB off and its healthy ER 0.87
         dB off; at two they are within 0.4 dB and ER within 0.1 dB.  A mesh that
         loses all contact (a broken tooth, contact ratio below 2) needs 2 as well, to stay
-        within 2 % of the reference engine (README step table; :func:`default_steps_per_sample`).
+        within 2 % of the reference engine (benchmarks/cosim_step_accuracy.py; :func:`default_steps_per_sample`).
         ``sink``: streaming, as :meth:`gearcore.dynamics.reference.ReferenceModel.simulate`
         (chunks of 0.1 s of samples; the result returned then holds none).
         """

@@ -157,14 +157,14 @@ class ToothFault(abc.ABC):
     def fe_geometry(self, gear, pitch_roll: float) -> "FeGeometry":
         """The fault as geometry for the finite-element mesh stiffness (gearcore.stiffness.fem).
 
+        A kind that has no finite-element form keeps this default, which refuses it by name.
+
         Parameters
         ----------
         gear : Gear
             The faulty gear's transverse geometry.
         pitch_roll : float
             Roll distance of the operating pitch point on its involute, m.
-
-        A kind that has no finite-element form keeps this default, which refuses it by name.
         """
         raise ParameterError("kind", self.kind, f"the finite-element method cannot represent "
                              f"fault kind {self.kind!r}")

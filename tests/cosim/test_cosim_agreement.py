@@ -50,7 +50,7 @@ def _cases():
     for system, d in duration.items():
         for scenario in load_description(SYSTEMS / system).scenarios:
             # a broken tooth in the eps_alpha < 2 spur stage loses contact and re-engages with
-            # an impact; it needs the 1/51200 s step to stay within 2 % (README step table)
+            # an impact; it needs the 1/51200 s step to stay within 2 % (benchmarks/cosim_step_accuracy.py prints the error at each step)
             steps = 2 if (system, scenario) == ("two_stage_spur", "broken") else 1
             yield system, scenario, d, steps
 
