@@ -321,3 +321,38 @@ def test_cli_on_an_existing_scheduler(tmp_path, sweep_file, client, capsys):
     assert "gearcosim: error: 1 run(s) failed" in captured.err
     assert main(["sweep", str(path), "--out", str(out), "--scheduler", addr, "--no-progress"]) == 1
     assert "3 runs, 2 already done, 1 computed (1 failed)" in capsys.readouterr().out
+
+
+
+def test_the_chip_severity_example_reads_a_dataset(tmp_path, sweep_file, client, monkeypatch, capsys):
+    """examples/sweep_chip_severity.py, imported (examples/ is on pytest's pythonpath), reads a
+    real sweep dataset of its shape (chip heights at input speeds, 0.2 s runs): the healthy
+    runs at chip height 0, the chipped one at its height, a table per input speed."""
+    from sweep_chip_severity import UNIT, main, trend
+
+    spec = load_sweep(sweep_file("""
+        [sweep]
+        name = "chip severity, small"
+        system = "two_stage_spur"
+        duration_s = 0.2
+        settle_s = 0.02
+        signals = ["stage2.pinion.y_acceleration_m_per_s2"]
+
+        [[grid]]
+        scenario = ["healthy"]
+        "system.input_speed_rpm" = [1500.0, 2896.0138]
+
+        [[grid]]
+        scenario = ["chipped"]
+        "fault[0].height_fraction" = [0.3]
+        "system.input_speed_rpm" = [1500.0]
+        """))
+    run_sweep(spec, tmp_path / "ds", client=client, progress=False)
+    runs = trend(tmp_path / "ds")
+    assert list(runs["chip_height_fraction"]) == [0.0, 0.3, 0.0]       # sorted by speed, then chip
+    assert list(runs["system.input_speed_rpm"]) == [1500.0, 1500.0, 2896.0138]
+    assert "stage2.sidebands1_" + UNIT in runs   # NaN in 0.2 s runs: below the floor
+    monkeypatch.setattr(sys, "argv", ["sweep_chip_severity.py", str(tmp_path / "ds")])
+    main()
+    out = capsys.readouterr().out
+    assert out.count("input speed") == 2 and "stage2.fm4" in out
