@@ -1,5 +1,6 @@
 """Fault signatures of seed 004's gearbox with both stages' stiffness by the analytical
-method and by finite elements (R-FEM): the README's table.
+method and by finite elements (R-FEM): the table of docs/validation.md, "Fault signatures by
+both stiffness methods".
 
     python benchmarks/fem_signatures.py [--duration 1.0] [--engine reference]
 
@@ -17,7 +18,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from gearcore.analysis import NUMERICAL_FLOOR_DB, result_signature  # noqa: E402
+from gearcore.signals.analysis import NUMERICAL_FLOOR_DB, result_signature  # noqa: E402
 from gearcore.scenario import run_scenario  # noqa: E402
 
 SCENARIOS = ("healthy", "chipped", "chipped_fem", "broken", "broken_fem")

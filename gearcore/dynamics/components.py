@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from typing import ClassVar
 
-from ..errors import require
-from ..fields import Field, check_fields
+from ..base.errors import require
+from ..base.fields import Field, check_fields
 
 try:
     import numpy as np
@@ -156,6 +156,8 @@ class Motor:
     law : TorqueLaw
         Driving torque against speed.
 
+    Notes
+    -----
     Ports: ``flange`` (rotational).
     """
 
@@ -181,6 +183,8 @@ class Load:
     law : TorqueLaw
         Resisting torque against speed (positive values brake the shaft).
 
+    Notes
+    -----
     Ports: ``flange`` (rotational).
     """
 
@@ -206,6 +210,8 @@ class Shaft:
     damping : float
         Torsional damping, N.m.s/rad.
 
+    Notes
+    -----
     Ports: ``flange_a``, ``flange_b``; torque k (phi_a - phi_b) + c (w_a - w_b) acts
     against flange a and on flange b.
     """
@@ -237,6 +243,8 @@ class Bearing:
     damping : float
         Support damping in every direction, N.s/m.
 
+    Notes
+    -----
     Ports: ``body`` (translational, the directions of the gear it is connected to).
     """
 
@@ -318,7 +326,7 @@ class GearStage:
     points_per_mesh: int = 64
 
     kind: ClassVar[str] = "GearStage"
-    #: Every field but ``stiffness`` (the pair, material and faults: gearcore.spec, faults FIELDS).
+    #: Every field but ``stiffness`` (the pair, material and faults: gearcore.stiffness.spec, faults FIELDS).
     FIELDS: ClassVar[tuple] = (
         *[Field(f"{g}_{q}", unit, f"{what} of the {g}", key=f"{g}_{q}_{unit.replace('.', '_')}",
                 fmu=f"{g}.{q}", min=0.0, min_open=True)

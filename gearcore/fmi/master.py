@@ -25,13 +25,13 @@ from ..dynamics.kernel import SENSOR_CUTOFF_RATIO
 from ..dynamics.reference import ReferenceModel
 from ..dynamics.result import SimulationResult
 from ..dynamics.system import System
-from .. import interrupt
-from ..errors import GearcoreError, ParameterError, require
+from ..base import interrupt
+from ..base.errors import GearcoreError, ParameterError, require
 from ..stiffness.model_fields import (FEM_FIELDS, FOUNDATION, METHOD, PAIR_FIELDS, STIFFNESS_SOURCE,
                                      TABLE_FIELDS, fault_kind_field, pair_values)
 
 KIND_OF = {Motor: "Motor", Load: "Load", Shaft: "Shaft", Bearing: "Bearing", GearStage: "GearMesh"}
-from ..choices import COUPLINGS  # noqa: E402
+from ..base.choices import COUPLINGS  # noqa: E402
 _AXES = ("x", "y", "z")
 
 
@@ -514,7 +514,7 @@ class CoSimulation:
         harmonics 4-6 reach seed 004's stage-2 pinion 0.8-2.9 dB off and its healthy ER 0.87
         dB off; at two they are within 0.4 dB and ER within 0.1 dB.  A mesh that
         loses all contact (a broken tooth, contact ratio below 2) needs 2 as well, to stay
-        within 2 % of the reference engine (README step table; :func:`default_steps_per_sample`).
+        within 2 % of the reference engine (benchmarks/cosim_step_accuracy.py; :func:`default_steps_per_sample`).
         ``sink``: streaming, as :meth:`gearcore.dynamics.reference.ReferenceModel.simulate`
         (chunks of 0.1 s of samples; the result returned then holds none).
         """

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import require
+from ..base.errors import require
 
 
 def _features(res) -> dict:
@@ -27,8 +27,8 @@ def comparison_table(results: dict) -> str:
     >>> import numpy as np
     >>> a = SimpleNamespace(stiffness=np.array([1e8, 2e8]), healthy_stiffness=np.array([1e8, 2e8]))
     >>> b = SimpleNamespace(stiffness=np.array([1.1e8, 2e8]), healthy_stiffness=np.array([1.1e8, 2e8]))
-    >>> print(comparison_table({"pe": a, "fem": b}).splitlines()[2])
-    fem     1.5500e+08  1.1000e+08  2.0000e+08  +3.33 %  +10.00 %  +0.00 %
+    >>> print(comparison_table({"pe": a, "fem": b}).splitlines()[3])
+    fem      1.5500e+08  1.1000e+08  2.0000e+08  +3.33 %  +10.00 %  +0.00 %
     """
     names = list(results)
     feats = {n: _features(results[n]) for n in names}
@@ -47,7 +47,7 @@ def comparison_table(results: dict) -> str:
 
 def write_methods_csv(results: dict, path) -> None:
     """One CSV with the pinion angle and each method's curve (and healthy curve)."""
-    from ..outputs import atomic_path
+    from ..base.outputs import atomic_path
 
     names = list(results)
     first = results[names[0]]

@@ -53,11 +53,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import ParameterError, mm, require
-from ...fields import check_fields
+from ...base.errors import ParameterError, mm, require
+from ...base.fields import check_fields
 from ...geometry.bevel import BevelPair
 from ...geometry.cylindrical import CylindricalPair
-from ...material import Material
+from ..material import Material
 from ..model_fields import FEM_FIELDS
 from . import body as _body  # noqa: F401  (bundled into FMUs with the rest of the method)
 from .outline import REFINED_NEIGHBOURS, GearOutline
@@ -134,6 +134,13 @@ class FemOptions:
         require(a <= module / 5.0, "patch_half_width", a, f"must be <= m_n / 5 = {mm(module / 5)}")
         require(hb >= hf, "coarse_size", hb, f"must be >= fillet_size {mm(hf)}")
         return hc, hf, hb, a
+
+    def model(self, pair, material, faults, slices):
+        """The :class:`FemStiffnessModel` these options describe, for a pair the caller has
+        checked already (:class:`gearcore.stiffness.mesh.MeshStiffnessModel` asks for it this
+        way, so the potential-energy module needs no import of the finite elements above it).
+        """
+        return FemStiffnessModel(pair, material, faults, self, slices, checked=True)
 
 
 class FemStiffnessModel:

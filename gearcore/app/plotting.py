@@ -223,7 +223,7 @@ def save_figure(fig, stem, formats=("png", "svg"), dpi: int = 110) -> list:
 
 def _atomic_savefig(fig, path, dpi) -> None:
     """Save in the format of the suffix through a temporary file renamed over ``path``."""
-    from .outputs import atomic_path
+    from ..base.outputs import atomic_path
 
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=dpi, format=Path(path).suffix[1:].lower())
@@ -286,7 +286,7 @@ def _legend(ax, inside: bool = False, **kw):
 
 
 # ---------------------------------------------------------------------------------------
-# The report's figures (``view`` is a gearcore.report.ReportData)
+# The report's figures (``view`` is a gearcore.app.report.ReportData)
 # ---------------------------------------------------------------------------------------
 
 
@@ -302,7 +302,7 @@ def summary_figure(view):
 
     Parameters
     ----------
-    view : gearcore.report.ReportData
+    view : gearcore.app.report.ReportData
 
     Returns
     -------
@@ -418,7 +418,7 @@ def time_figure(view):
 
     Parameters
     ----------
-    view : gearcore.report.ReportData
+    view : gearcore.app.report.ReportData
 
     Returns
     -------
@@ -504,7 +504,7 @@ def spectrum_figure(view):
 
     Parameters
     ----------
-    view : gearcore.report.ReportData
+    view : gearcore.app.report.ReportData
 
     Returns
     -------
@@ -596,7 +596,7 @@ def tsa_figure(view):
 
     Parameters
     ----------
-    view : gearcore.report.ReportData
+    view : gearcore.app.report.ReportData
 
     Returns
     -------
@@ -665,7 +665,7 @@ def envelope_figure(view):
 
     Parameters
     ----------
-    view : gearcore.report.ReportData
+    view : gearcore.app.report.ReportData
 
     Returns
     -------
@@ -717,7 +717,7 @@ def stiffness_figure(view):
 
     Parameters
     ----------
-    view : gearcore.report.ReportData
+    view : gearcore.app.report.ReportData
 
     Returns
     -------
@@ -839,42 +839,6 @@ def file_stem(name: str, limit: int = 120) -> str:
 
     stem = re.sub(r"[^A-Za-z0-9._-]", "_", name).lstrip(".")[:limit]
     return stem or "signal"
-
-
-def plot_result(result, directory, signal: str | None = None, settle: float | None = None) -> list:
-    """Time and spectrum plots of a simulation result; returns the files written.
-
-    ``<signal>_time.png``/``.svg``: :func:`time_figure` (the record, a zoom on two
-    revolutions of the faulty shaft with the faulty tooth's passes, the DTE);
-    ``<signal>_spectrum.png``/``.svg``: :func:`spectrum_figure` (floor-based log scale,
-    a zoom on every mesh harmonic with its sideband family).
-
-    Parameters
-    ----------
-    result : gearcore.dynamics.result.SimulationResult
-    directory : str or Path
-        Output folder (created).
-    signal : str, optional
-        Column to plot (default: the system's measured signal).
-    settle : float, optional
-        Start-up time left out of the spectrum (default: the system's).
-
-    Returns
-    -------
-    list of Path
-    """
-    from .report import ReportData
-
-    plt = _pyplot()
-    out = Path(directory)
-    out.mkdir(parents=True, exist_ok=True)
-    view = ReportData.build(result, None, signal, settle)
-    files = []
-    for kind, make in (("time", time_figure), ("spectrum", spectrum_figure)):
-        fig = make(view)
-        files += save_figure(fig, out / f"{file_stem(view.signal)}_{kind}")
-        plt.close(fig)
-    return files
 
 
 def plot_mesh_stiffness_methods(results: dict, path, title: str = "") -> list:
