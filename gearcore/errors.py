@@ -61,12 +61,3 @@ def require(condition: bool, name: str, value: object, allowed: str) -> None:
     if not condition:
         raise ParameterError(name, value, allowed)
 
-
-def require_finite_positive(name: str, value: float, unit: str = "") -> float:
-    """Check that ``value`` is a finite number > 0 and return it as float."""
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool)
-    if ok:
-        value_f = float(value)
-        ok = value_f > 0.0 and value_f < float("inf")
-    require(ok, name, value, f"must be a finite number > 0{(' ' + unit) if unit else ''}")
-    return float(value)

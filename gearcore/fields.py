@@ -152,6 +152,8 @@ class Field:
     def allowed(self, in_file: bool = False) -> str:
         """What is accepted, in SI or in the file's unit."""
         if self.type == "String":
+            if not self.choices:
+                return "must be a string"
             return f"must be one of {', '.join(repr(c) for c in self.choices)}"
         if in_file and self.file_unit:
             unit = self.file_unit
@@ -302,6 +304,31 @@ class Field:
         if self.inf_as is not None and value >= self.inf_as:
             return math.inf
         return value
+
+
+def check_number(name: str, value, unit: str = "", *, min: float | None = None,
+                 max: float | None = None, min_open: bool = False, max_open: bool = False,
+                 integer: bool = False, allow_inf: bool = False):
+    """The one number check of gearcore: ``value`` as a float (an int if ``integer``), or a
+    :class:`~gearcore.errors.ParameterError` "name = value: must be ...".
+
+    For a number that is not a declared parameter (a function argument, a command-line
+    option); a parameter is checked by its :class:`Field`.  The rules are the fields': a
+    bool is not a number, NaN and infinity are refused unless ``allow_inf``.
+
+    Examples
+    --------
+    >>> check_number("fs", 25600, "Hz", min=0.0, min_open=True)
+    25600.0
+    >>> check_number("--duration", -1.0, "s", min=0.0, min_open=True)
+    Traceback (most recent call last):
+    ...
+    gearcore.errors.ParameterError: --duration = -1.0: must be a number > 0 s
+    """
+    fld = Field(name, unit or "1", "", type="Integer" if integer else "Real", min=min, max=max,
+                min_open=min_open, max_open=max_open, allow_inf=allow_inf)
+    fld.check(value, name)
+    return int(value) if integer else float(value)
 
 
 def enum_items(choices) -> str:

@@ -22,7 +22,8 @@ def render() -> str:
     from .material import Material
     from .stiffness.faults import FAULT_TYPES
     from .fields import enum_items
-    from .stiffness.model_fields import (FEM_FIELDS, FOUNDATION, METHOD, PAIR_FIELDS, SLICES,
+    from .dynamics.description import SYSTEM_FIELDS
+    from .stiffness.model_fields import (FEM_FIELDS, PAIR_FIELDS, STIFFNESS_FIELDS,
                                          STIFFNESS_SOURCE, TABLE_FIELDS, TRANSVERSE_PRESSURE_ANGLE,
                                          fault_kind_field)
 
@@ -37,6 +38,11 @@ def render() -> str:
            "Every parameter that selects a model (a kind, a law, a DOF variant, a profile) is an",
            "Integer in the FMUs, numbering the values listed in the \"allowed\" column from 1 (the",
            "FMU variable column gives the numbers); Strings remain only for file names.\n",
+           "## System\n",
+           "The `[system]` table of a system file (`--set system.<key>=<value>`): the operating",
+           "speed and the defaults of a run, which `gearcosim run --duration`, `--sample-rate` and",
+           "`gearcosim analyze --settle` override.\n",
+           markdown_table(SYSTEM_FIELDS),
            "## Components\n",
            "A component of a system file is a `[components.<name>]` table with its `type`;",
            "`--set <name>.<key>=<value>` overrides one key.  The GearStage's pair, material and",
@@ -55,9 +61,9 @@ def render() -> str:
     out.append(markdown_table(PAIR_FIELDS + (TRANSVERSE_PRESSURE_ANGLE,)))
     out.append("`[material]`:\n")
     out.append(markdown_table(Material.FIELDS))
-    out.append("`[stiffness]` (the other keys of that table, `points_per_mesh`, `mesh_periods`, "
-               "`gwma_sigma_deg`, set how the curve is sampled):\n")
-    out.append(markdown_table((SLICES, METHOD, FOUNDATION)))
+    out.append("`[stiffness]` (a GearStage's `points_per_mesh` key, when given, overrides that of its "
+               "`[stiffness]` table):\n")
+    out.append(markdown_table(tuple(f for f in STIFFNESS_FIELDS if f not in FEM_FIELDS)))
     out.append("With `method = \"fem\"`, the finite-element options (gearcore.stiffness.fem; "
                "docs/architecture.md, \"Finite-element mesh stiffness\"):\n")
     out.append(markdown_table(FEM_FIELDS))

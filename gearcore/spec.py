@@ -18,34 +18,16 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 from .errors import ParameterError
+from .fields import check_number
 from .geometry import BevelPair
 from .material import Material
 from .stiffness import MeshStiffnessModel, TabulatedStiffness
 from .stiffness.faults import FAULT_TYPES, fault_fields
-from .stiffness.model_fields import (ALIASES, FEM_FIELDS, FOUNDATION, METHOD, PAIR_FIELDS, TABLE_FIELDS,
-                                     SLICES, TRANSVERSE_PRESSURE_ANGLE, build_pair)
+from .stiffness.model_fields import (ALIASES, FEM_FIELDS, FOUNDATION, MESH_PERIODS, METHOD, PAIR_FIELDS,
+                                     POINTS_PER_MESH, SLICES, SMOOTHING_SIGMA, STIFFNESS_FIELDS,
+                                     TABLE_FIELDS, TRANSVERSE_PRESSURE_ANGLE, build_pair)
 
 DEG = math.pi / 180.0
-
-
-def _type_name(v) -> str:
-    return type(v).__name__
-
-
-def _number(key, v, *, positive=False, nonnegative=False, integer=False):
-    ok = isinstance(v, (int, float)) and not isinstance(v, bool)
-    if integer:
-        ok = isinstance(v, int) and not isinstance(v, bool)
-    if not ok:
-        raise ParameterError(key, v, f"must be {'an integer' if integer else 'a number'}, "
-                                     f"not {_type_name(v)}")
-    if not math.isfinite(v):
-        raise ParameterError(key, v, "must be finite")
-    if positive and v <= 0:
-        raise ParameterError(key, v, "must be > 0")
-    if nonnegative and v < 0:
-        raise ParameterError(key, v, "must be >= 0")
-    return v
 
 
 def _string(key, v, allowed):
@@ -68,11 +50,7 @@ PAIR_KEYS_BY_NAME = {f.name: f for f in PAIR_FIELDS}
 #: gearcore.material.Material.FIELDS).
 PAIR_KEYS = {f.key: f for f in (*PAIR_FIELDS, TRANSVERSE_PRESSURE_ANGLE)}
 MATERIAL_KEYS = {f.key: f for f in Material.FIELDS}
-STIFFNESS_KEYS = {"slices": "face-width slices", "points_per_mesh": "samples per mesh period",
-                  "mesh_periods": "mesh periods to cover (default: a revolution of the faulty gear)",
-                  "gwma_sigma_deg": "Gaussian-weighted moving average sigma, deg of pinion angle",
-                  METHOD.key: METHOD.description, FOUNDATION.key: FOUNDATION.description,
-                  **{f.key: f.description for f in FEM_FIELDS}}
+STIFFNESS_KEYS = {f.key: f for f in STIFFNESS_FIELDS}
 META_KEYS = {"name": "title", "description": "free text", "source": "where the data come from"}
 TABLE_KEYS = {"kind"} | {f.key for f in TABLE_FIELDS}
 
@@ -162,9 +140,9 @@ class StiffnessSpec:
     material: Material
     faults: tuple = ()
     slices: int | None = None
-    points_per_mesh: int = 50
-    mesh_periods: int | None = None
-    smoothing_sigma: float = 0.0
+    points_per_mesh: int = POINTS_PER_MESH.default
+    mesh_periods: int | None = MESH_PERIODS.default
+    smoothing_sigma: float = SMOOTHING_SIGMA.default
     name: str = ""
     path: Path | None = None
     method: str = "pe"
@@ -239,22 +217,17 @@ def parse_spec(data: dict, base_dir: Path | str = ".", path: Path | None = None)
     faults = _parse_faults(data.get("fault", []), pair, Path(base_dir))
     opts = data.get("stiffness", {})
     _check_keys("stiffness", opts, STIFFNESS_KEYS)
-    slices = SLICES.from_file(opts["slices"], "stiffness.slices") if "slices" in opts else None
-    ppm = opts.get("points_per_mesh", 50)
-    _number("stiffness.points_per_mesh", ppm, positive=True, integer=True)
-    periods = opts.get("mesh_periods")
-    if periods is not None:
-        _number("stiffness.mesh_periods", periods, positive=True, integer=True)
-    sigma = _number("stiffness.gwma_sigma_deg", opts.get("gwma_sigma_deg", 0.0), nonnegative=True)
-    method = METHOD.from_file(opts[METHOD.key], f"stiffness.{METHOD.key}") if METHOD.key in opts else "pe"
+    given = _read("stiffness", opts, (SLICES, POINTS_PER_MESH, MESH_PERIODS, SMOOTHING_SIGMA,
+                                      METHOD, FOUNDATION))
+    slices, ppm, periods, sigma, method, foundation = (
+        given.get(f.name, f.default) for f in (SLICES, POINTS_PER_MESH, MESH_PERIODS, SMOOTHING_SIGMA,
+                                               METHOD, FOUNDATION))
     fem_given = _read("stiffness", opts, FEM_FIELDS)
     fem = None
     if fem_given or method == "fem":
         from .stiffness.fem import FemOptions
         fem = FemOptions(**fem_given)
-    foundation = FOUNDATION.from_file(opts[FOUNDATION.key], f"stiffness.{FOUNDATION.key}") \
-        if FOUNDATION.key in opts else FOUNDATION.default
-    spec = StiffnessSpec(pair, material, faults, slices, ppm, periods, sigma * DEG,
+    spec = StiffnessSpec(pair, material, faults, slices, ppm, periods, sigma,
                          str(meta.get("name", "")), path, method, fem, foundation)
     spec.model()  # faults are checked against the geometry here
     return spec
@@ -359,9 +332,8 @@ def _build_fault(kind, f, key, pair, base_dir):
         if fld.key in f:
             kw[fld.name] = fld.from_file(f[fld.key], name)
         elif fld.fraction_key and fld.fraction_key in f:
-            frac = _number(f"{key}.{fld.fraction_key}", f[fld.fraction_key], positive=True)
-            if frac >= 1.0:
-                raise ParameterError(f"{key}.{fld.fraction_key}", frac, "must lie in (0, 1)")
+            frac = check_number(f"{key}.{fld.fraction_key}", f[fld.fraction_key], min=0.0,
+                                max=1.0, min_open=True, max_open=True)
             kw[fld.name] = frac * _whole_depth(pair, kw["gear"])
         elif fld.required:
             raise ParameterError(name, None, f"missing: {fld.description}, {fld.file_unit}")

@@ -16,6 +16,7 @@ from typing import ClassVar
 
 from ..errors import require
 from ..fields import Field, check_fields
+from ..stiffness.model_fields import POINTS_PER_MESH
 
 try:
     import numpy as np
@@ -315,7 +316,7 @@ class GearStage:
     te_harmonic: int = 1
     te_phase: float = 0.0
     friction: float = 0.0
-    points_per_mesh: int = 64
+    points_per_mesh: int = POINTS_PER_MESH.default
 
     kind: ClassVar[str] = "GearStage"
     #: Every field but ``stiffness`` (the pair, material and faults: gearcore.spec, faults FIELDS).
@@ -341,8 +342,7 @@ class GearStage:
         Field("te_phase", "rad", "phase of the static transmission error", default=0.0, file_unit="deg"),
         Field("friction", "1", "Coulomb tooth-friction coefficient mu (seed 003)", default=0.0,
               key="friction_coefficient", min=0.0, max=0.5, max_open=True),
-        Field("points_per_mesh", "1", "stiffness table samples per mesh period", type="Integer",
-              default=64, min=8, max=4096),
+        POINTS_PER_MESH,
     )
 
     def __post_init__(self):

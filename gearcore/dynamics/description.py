@@ -29,6 +29,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 from ..errors import ParameterError
+from ..fields import Field
 from ..spec import parse_spec, read_toml
 from .components import Bearing, GearStage, Load, Motor, Shaft, TorqueLaw
 from .system import Connection, System
@@ -51,8 +52,28 @@ COMPONENT_KEYS = {
     "GearStage": {"type": None, **_keys(*GearStage.FIELDS), "pair": None, "material": None,
                   "stiffness": None},
 }
-SYSTEM_KEYS = {"name", "description", "input_speed_rpm", "duration_s", "sample_rate_Hz",
-               "settle_s", "signal"}
+#: The ``[system]`` table: the operating speed and the run defaults (gearcore.fields).
+SYSTEM_FIELDS = (
+    Field("name", "1", "title of the system (default: its folder's name)", type="String",
+          default=None, fmu=""),
+    Field("description", "1", "one paragraph on the system", type="String", default="", fmu=""),
+    Field("input_speed", "rad/s", "operating speed of the motor", file_unit="rpm", min=0.0,
+          min_open=True, fmu=""),
+    Field("duration", "s", "simulated time of a run", default=1.0, key="duration_s", min=0.0,
+          min_open=True, fmu=""),
+    Field("sample_rate", "Hz", "output rate of a run", default=25600.0, key="sample_rate_Hz",
+          min=0.0, min_open=True, fmu=""),
+    Field("settle", "s", "start-up time the analysis leaves out (a shorter run: at most half of it)",
+          default=0.1, key="settle_s", min=0.0, fmu=""),
+    Field("signal", "1", "the measured signal the analysis reads by default", type="String",
+          default=None, fmu=""),
+)
+SYSTEM_KEYS = {f.key: f for f in SYSTEM_FIELDS}
+
+
+def _run_defaults(system: dict) -> dict:
+    return {f.name: f.from_file(system[f.key], f"system.{f.key}") if f.key in system else f.default
+            for f in SYSTEM_FIELDS if f.name in ("duration", "sample_rate", "settle", "signal")}
 TOP_KEYS = {"system", "components", "connections", "scenarios", "sources"}
 SCENARIO_KEYS = {"description", "fault", "set", "seed_case"}
 
@@ -82,12 +103,21 @@ class SystemDescription:
 
     @property
     def defaults(self) -> dict:
-        """Run defaults from ``[system]``: duration, sample rate, settling time, signal."""
-        s = self.data["system"]
-        return {"duration": float(s.get("duration_s", 1.0)),
-                "sample_rate": float(s.get("sample_rate_Hz", 25600.0)),
-                "settle": float(s.get("settle_s", 0.1)),
-                "signal": s.get("signal")}
+        """Run defaults from ``[system]``: duration, sample rate, settling time, signal (each
+        checked against its declaration in :data:`SYSTEM_FIELDS`)."""
+        return _run_defaults(self.data["system"])
+
+    def defaults_for(self, scenario: str = "healthy", overrides=()) -> dict:
+        """:attr:`defaults` after a scenario's ``set`` table and ``overrides`` (``--set
+        system.duration_s=...`` changes the run's default as it changes the file)."""
+        system = dict(self.data["system"])
+        sets = dict(self.scenarios.get(scenario, {}).get("set", {}))
+        sets.update(parse_override(text) for text in overrides)
+        for key, value in sets.items():
+            head, _, rest = key.partition(".")
+            if head == "system" and rest in SYSTEM_KEYS:
+                system[rest] = value
+        return _run_defaults(system)
 
     @property
     def sources(self) -> dict:
@@ -213,14 +243,6 @@ def _apply_override(data, faults, key, value):
     table[parts[0]] = value
 
 
-def _num(key, v):
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ParameterError(key, v, f"must be a number, not {type(v).__name__}")
-    if not math.isfinite(v):
-        raise ParameterError(key, v, "must be finite")
-    return v
-
-
 def _kwargs(name, table, kind):
     allowed = COMPONENT_KEYS[kind]
     out = {}
@@ -259,9 +281,8 @@ def _build_system(data, faults, path) -> System:
     sysd = data["system"]
     if "input_speed_rpm" not in sysd:
         raise ParameterError("system.input_speed_rpm", None, "missing: the operating speed of the motor")
-    input_speed = _num("system.input_speed_rpm", sysd["input_speed_rpm"]) * RPM
-    if input_speed <= 0:
-        raise ParameterError("system.input_speed_rpm", sysd["input_speed_rpm"], "must be > 0")
+    input_speed = SYSTEM_KEYS["input_speed_rpm"].from_file(sysd["input_speed_rpm"],
+                                                           "system.input_speed_rpm")
     stage_faults = {}
     for k, f in enumerate(faults):
         if not isinstance(f, dict) or "component" not in f:
@@ -319,9 +340,10 @@ def _build_stage(name, table, kw, faults, path):
         else:
             nm = f"{name}.{nm}"
         raise ParameterError(nm, err.value, err.allowed) from None
+    # the component's key, else its [stiffness] table's (one default: POINTS_PER_MESH)
     ppm = kw.pop("points_per_mesh", None)
     if ppm is None:
-        ppm = spec.points_per_mesh if "stiffness" in table and "points_per_mesh" in table["stiffness"] else 64
+        ppm = spec.points_per_mesh
     try:
         return GearStage(spec.model(), points_per_mesh=ppm, **kw)
     except ParameterError as err:

@@ -1,7 +1,14 @@
-"""Involute gear geometry: spur and helical pairs, straight bevel pairs."""
+"""Involute gear geometry: spur and helical pairs, straight bevel pairs.
 
-from .bevel import BevelPair
-from .cylindrical import CylindricalPair, Gear
-from .involute import inv, inv_inverse
+The names are imported on first use (PEP 562), so that ``gearcore.geometry.declarations``
+(the geometry's ranges, pure Python) imports in a host whose Python lacks numpy, as the
+other declaration modules do.
+"""
 
-__all__ = ["BevelPair", "CylindricalPair", "Gear", "inv", "inv_inverse"]
+from ..lazy import lazy_exports
+
+_WHERE = {"BevelPair": "bevel", "CylindricalPair": "cylindrical", "Gear": "cylindrical",
+          "inv": "involute", "inv_inverse": "involute"}
+
+__all__ = sorted(_WHERE)
+__getattr__, __dir__ = lazy_exports(__name__, _WHERE)

@@ -17,7 +17,8 @@ from functools import cached_property
 
 import numpy as np
 
-from ..errors import mm, GeometryWarning, require, require_finite_positive
+from ..errors import mm, GeometryWarning, require
+from .declarations import BEVEL_RANGES, check_ranges
 from .cylindrical import CylindricalPair, Gear, _is_int
 
 
@@ -55,14 +56,11 @@ class BevelPair:
     bore_radius: tuple = (0.0, 0.0)
 
     def __post_init__(self):
-        require(isinstance(self.teeth, (tuple, list)) and len(self.teeth) == 2
-                and all(_is_int(z) and z >= 5 for z in self.teeth), "teeth", self.teeth,
-                "must be two integers >= 5 (pinion, gear)")
-        require_finite_positive("outer_module", self.outer_module, "m")
-        require_finite_positive("face_width", self.face_width, "m")
-        require(isinstance(self.shaft_angle, (int, float))
-                and math.radians(10.0) <= self.shaft_angle <= math.radians(170.0),
-                "shaft_angle", self.shaft_angle, "must lie in [10, 170] deg (given in rad)")
+        for attr in ("teeth", *(a for a, f in BEVEL_RANGES.items() if f.per_gear == "either")):
+            v = getattr(self, attr)
+            require(isinstance(v, (tuple, list)) and len(v) == 2, attr, v,
+                    "must be a pair of values (pinion, gear)")
+        check_ranges(self, BEVEL_RANGES)
         re = self.outer_cone_distance
         require(self.face_width < 0.5 * re, "face_width", self.face_width,
                 f"must be below half the outer cone distance ({mm(0.5 * re)})")

@@ -13,7 +13,8 @@ from functools import cached_property
 
 import numpy as np
 
-from ..errors import mm, GeometryWarning, require, require_finite_positive
+from ..errors import mm, GeometryWarning, require
+from .declarations import GEAR_RANGES, PAIR_RANGES, VIRTUAL_TEETH, check_ranges
 from .involute import inv, inv_inverse
 
 
@@ -71,34 +72,8 @@ class Gear:
 
     def __post_init__(self):
         n = self.name
-        if self.virtual:
-            require(isinstance(self.teeth, (int, float)) and self.teeth >= 5, f"{n}.teeth",
-                    self.teeth, "must be a number >= 5")
-        else:
-            require(_is_int(self.teeth) and self.teeth >= 5, f"{n}.teeth", self.teeth,
-                    "must be an integer >= 5")
-        require_finite_positive(f"{n}.normal_module", self.normal_module, "m")
-        require(isinstance(self.normal_pressure_angle, (int, float))
-                and math.radians(5.0) <= self.normal_pressure_angle <= math.radians(35.0),
-                f"{n}.normal_pressure_angle", self.normal_pressure_angle,
-                "must lie in [5, 35] deg (given in rad)")
-        require(isinstance(self.helix_angle, (int, float))
-                and 0.0 <= abs(self.helix_angle) <= math.radians(45.0),
-                f"{n}.helix_angle", self.helix_angle, "must lie in [-45, 45] deg (given in rad)")
-        require(isinstance(self.profile_shift, (int, float)) and -1.5 <= self.profile_shift <= 1.5,
-                f"{n}.profile_shift", self.profile_shift, "must be a number in [-1.5, 1.5]")
-        require(isinstance(self.addendum_coefficient, (int, float))
-                and 0.0 < self.addendum_coefficient <= 2.0,
-                f"{n}.addendum_coefficient", self.addendum_coefficient, "must lie in (0, 2]")
-        require(isinstance(self.dedendum_coefficient, (int, float))
-                and 0.0 < self.dedendum_coefficient <= 2.5,
-                f"{n}.dedendum_coefficient", self.dedendum_coefficient, "must lie in (0, 2.5]")
-        require(isinstance(self.rack_tip_radius_coefficient, (int, float))
-                and 0.0 <= self.rack_tip_radius_coefficient <= 0.6,
-                f"{n}.rack_tip_radius_coefficient", self.rack_tip_radius_coefficient,
-                "must lie in [0, 0.6]")
-        require(isinstance(self.bore_radius, (int, float)) and self.bore_radius >= 0.0,
-                f"{n}.bore_radius", self.bore_radius, "must be a number >= 0 m")
+        ranges = {**GEAR_RANGES, "teeth": VIRTUAL_TEETH} if self.virtual else GEAR_RANGES
+        check_ranges(self, ranges, f"{n}.")
         require(self.bore_radius < 0.95 * self.root_radius, f"{n}.bore_radius", self.bore_radius,
                 f"must be below the root radius {mm(self.root_radius)} (keep a rim)")
         require(self.root_radius > 0.0, f"{n}.dedendum_coefficient", self.dedendum_coefficient,
@@ -369,7 +344,7 @@ class CylindricalPair:
 
     def __post_init__(self):
         p, g = self.pinion, self.gear
-        require_finite_positive("face_width", self.face_width, "m")
+        check_ranges(self, PAIR_RANGES)
         require(math.isclose(p.normal_module, g.normal_module, rel_tol=1e-9), "gear.normal_module",
                 g.normal_module, f"must equal the pinion's {p.normal_module!r} m")
         require(math.isclose(p.normal_pressure_angle, g.normal_pressure_angle, rel_tol=1e-9),
@@ -378,7 +353,6 @@ class CylindricalPair:
         require(math.isclose(abs(p.helix_angle), abs(g.helix_angle), rel_tol=1e-9, abs_tol=1e-12),
                 "gear.helix_angle", g.helix_angle, f"must equal the pinion's {p.helix_angle!r} rad")
         if self.center_distance is not None:
-            require_finite_positive("center_distance", self.center_distance, "m")
             a0 = self.zero_backlash_center_distance
             require(self.center_distance >= a0 * (1.0 - 1e-9), "center_distance",
                     self.center_distance,

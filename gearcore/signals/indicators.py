@@ -390,7 +390,7 @@ def sideband_energy_ratio(tsa, n_teeth, orders=6, harmonic=1) -> float:
     centre = k * z
     if centre >= a.size:
         raise InputError(
-            f"harmonic={harmonic}: mesh order {centre} is above the highest order "
+            f"harmonic = {harmonic}: mesh order {centre} is above the highest order "
             f"{a.size - 1} of the revolution"
         )
     carrier = float(a[centre])
@@ -449,7 +449,7 @@ def spectrum_sideband_energy_ratio(
     rows = [r for r in rows if r.harmonic == k]
     if not rows:
         raise InputError(
-            f"harmonic={harmonic}: mesh harmonic at {k * float(mesh_frequency_Hz):g} Hz "
+            f"harmonic = {harmonic}: mesh harmonic at {k * float(mesh_frequency_Hz):g} Hz "
             f"is above the spectrum's highest frequency"
         )
     carrier = next(r.amplitude for r in rows if r.order == 0)

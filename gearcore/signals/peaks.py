@@ -75,14 +75,14 @@ def peak_near(spectrum: Spectrum, f_Hz, tol_Hz) -> tuple[float, float]:
     except (TypeError, ValueError):
         f_Hz_v = math.nan
     if not (math.isfinite(f_Hz_v) and f_Hz_v >= 0.0):
-        raise InputError(f"f_Hz={f_Hz!r}: nominal frequency must be a finite number >= 0 Hz")
+        raise InputError(f"f_Hz = {f_Hz!r}: nominal frequency must be a finite number >= 0 Hz")
     tol = _positive_float(tol_Hz, "tol_Hz", "search half-width", "Hz")
     freq = np.asarray(spectrum.frequency_Hz, dtype=float)
     amp = np.asarray(spectrum.amplitude, dtype=float)
     idx = np.flatnonzero(np.abs(freq - f_Hz_v) <= tol)
     if idx.size == 0:
         raise InputError(
-            f"tol_Hz={tol_Hz!r}: no spectral bin within {tol:g} Hz of f_Hz={f_Hz_v:g} Hz "
+            f"tol_Hz = {tol_Hz!r}: no spectral bin within {tol:g} Hz of f_Hz={f_Hz_v:g} Hz "
             f"(bins span {freq[0]:g}..{freq[-1]:g} Hz); widen the tolerance"
         )
     i = int(idx[np.argmax(amp[idx])])
@@ -176,7 +176,7 @@ def mesh_sideband_table(
     df = freq[1] - freq[0]
     if fr < 2.0 * df:
         raise InputError(
-            f"shaft_frequency_Hz={fr:g}: sidebands {fr:g} Hz apart cannot be resolved "
+            f"shaft_frequency_Hz = {fr:g}: sidebands {fr:g} Hz apart cannot be resolved "
             f"with a bin spacing of {df:g} Hz; need at least 2 bins between them "
             f"(use a longer record)"
         )

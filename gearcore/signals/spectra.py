@@ -14,13 +14,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from numbers import Integral, Real
+
 
 import numpy as np
 import scipy.fft
 import scipy.signal
 
-from ..errors import InputError
+from ..errors import InputError, ParameterError
+from ..fields import check_number
 
 __all__ = [
     "Spectrum",
@@ -62,16 +63,8 @@ def _positive_float(value, name: str, what: str, unit: str = "") -> float:
     ValueError
         If ``value`` is not a real, positive, finite number.
     """
-    msg = f"{name}={value!r}: {what} must be a positive finite number"
-    if unit:
-        msg += f" in {unit}"
-    # bool is an Integral; a flag passed as a rate is always a caller bug.
-    if isinstance(value, bool) or not isinstance(value, (Real, np.floating, np.integer)):
-        raise InputError(msg)
-    v = float(value)
-    if not (math.isfinite(v) and v > 0.0):
-        raise InputError(msg)
-    return v
+    # ``what`` is the docstring's word; the message is the one-line form of every check
+    return check_number(name, value, unit, min=0.0, min_open=True)
 
 
 def _check_fs(fs) -> float:
@@ -103,12 +96,7 @@ def _positive_int(value, name: str, what: str, minimum: int = 1) -> int:
     ValueError
         If ``value`` is not an integer or is below ``minimum``.
     """
-    if isinstance(value, bool) or not isinstance(value, (Integral, np.integer)):
-        raise InputError(f"{name}={value!r}: {what} must be an integer >= {minimum}")
-    v = int(value)
-    if v < minimum:
-        raise InputError(f"{name}={value!r}: {what} must be an integer >= {minimum}")
-    return v
+    return check_number(name, value, min=minimum, integer=True)
 
 
 def _as_signal(x, name: str = "x", min_len: int = 1) -> np.ndarray:
@@ -161,10 +149,7 @@ def _check_cutoff(value, name: str, fs: float) -> float:
     v = _positive_float(value, name, "corner frequency", "Hz")
     nyquist = 0.5 * fs
     if v >= nyquist:
-        raise InputError(
-            f"{name}={value!r}: corner frequency must be below the Nyquist "
-            f"frequency fs/2 = {nyquist:g} Hz"
-        )
+        raise ParameterError(name, value, f"must be below the Nyquist frequency fs/2 = {nyquist:g} Hz")
     return v
 
 
@@ -284,7 +269,7 @@ def amplitude_spectrum(x, fs, window="hann", detrend="constant") -> Spectrum:
         xd = scipy.signal.detrend(x, type=detrend)
     else:
         raise InputError(
-            f"detrend={detrend!r}: must be 'constant', 'linear', None or False"
+            f"detrend = {detrend!r}: must be 'constant', 'linear', None or False"
         )
     w = scipy.signal.get_window(window, n, fftbins=True)
     amp = np.abs(scipy.fft.rfft(xd * w)) / np.sum(w)
@@ -361,11 +346,11 @@ def power_spectral_density(
         nperseg = _positive_int(nperseg, "nperseg", "segment length in samples")
         if nperseg > x.size:
             raise InputError(
-                f"nperseg={nperseg}: segment length must not exceed the signal "
+                f"nperseg = {nperseg}: segment length must not exceed the signal "
                 f"length {x.size} samples"
             )
     if scaling not in ("density", "spectrum"):
-        raise InputError(f"scaling={scaling!r}: must be 'density' or 'spectrum'")
+        raise InputError(f"scaling = {scaling!r}: must be 'density' or 'spectrum'")
     f, p = scipy.signal.welch(
         x,
         fs=fs,
@@ -418,7 +403,7 @@ def envelope_spectrum(x, fs, band=None, window="hann", order=4) -> Spectrum:
             low, high = band
         except (TypeError, ValueError):
             raise InputError(
-                f"band={band!r}: must be a (low_Hz, high_Hz) pair or None"
+                f"band = {band!r}: must be a (low_Hz, high_Hz) pair or None"
             ) from None
         x = butter_bandpass(x, fs, low, high, order=order)
     env = np.abs(scipy.signal.hilbert(x))
@@ -527,7 +512,7 @@ def butter_bandpass(x, fs, low_Hz, high_Hz, order=4) -> np.ndarray:
     high_Hz = _check_cutoff(high_Hz, "high_Hz", fs)
     if not low_Hz < high_Hz:
         raise InputError(
-            f"low_Hz={low_Hz!r}: lower band edge must be below high_Hz={high_Hz!r}"
+            f"low_Hz = {low_Hz!r}: lower band edge must be below high_Hz={high_Hz!r}"
         )
     order = _positive_int(order, "order", "Butterworth filter order")
     sos = scipy.signal.butter(

@@ -140,7 +140,7 @@ def time_synchronous_average(
             "frequency (constant speed) or the tacho times"
         )
     if interpolation not in ("cubic", "linear"):
-        raise InputError(f"interpolation={interpolation!r}: must be 'cubic' or 'linear'")
+        raise InputError(f"interpolation = {interpolation!r}: must be 'cubic' or 'linear'")
 
     if rev_times_s is not None:
         tau = _as_signal(rev_times_s, "rev_times_s", min_len=2)
@@ -184,7 +184,7 @@ def time_synchronous_average(
         n_use = _positive_int(n_revs, "n_revs", "number of revolutions")
         if n_use > n_avail:
             raise InputError(
-                f"n_revs={n_revs}: only {n_avail} complete revolutions are in the record"
+                f"n_revs = {n_revs}: only {n_avail} complete revolutions are in the record"
             )
     starts, periods = starts[:n_use], periods[:n_use]
 
@@ -225,7 +225,7 @@ def _check_teeth(n_teeth, m: int) -> int:
     n = _positive_int(n_teeth, "n_teeth", "number of teeth")
     if n > m // 2:
         raise InputError(
-            f"n_teeth={n_teeth}: mesh order {n} is above the highest order {m // 2} "
+            f"n_teeth = {n_teeth}: mesh order {n} is above the highest order {m // 2} "
             f"of a {m}-sample revolution; use more samples per revolution"
         )
     return n

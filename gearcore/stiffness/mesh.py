@@ -37,6 +37,7 @@ from ..material import Material
 from .energy import (ContactState, ToothSection, fillet_foundation_compliance,
                      hertz_compliance, structural_compliance)
 from .faults import FAULT_TYPES
+from .model_fields import MESH_PERIODS, POINTS_PER_MESH, SMOOTHING_SIGMA
 from .tabulated import TabulatedStiffness, gwma
 
 _TABLE_POINTS = 401
@@ -376,14 +377,14 @@ class MeshStiffnessModel:
             return table[idx] * (1.0 - frac) + table[idx + 1] * frac
         return table[slice_index, idx] * (1.0 - frac) + table[slice_index, idx + 1] * frac
 
-    def compute(self, points_per_mesh: int = 50, mesh_periods: int | None = None,
+    def compute(self, points_per_mesh: int = POINTS_PER_MESH.default, mesh_periods: int | None = None,
                 smoothing_sigma: float = 0.0) -> MeshStiffness:
         """Mesh stiffness sampled uniformly in pinion angle over whole revolutions.
 
         Parameters
         ----------
         points_per_mesh : int
-            Samples per mesh period (>= 4).
+            Samples per mesh period (``POINTS_PER_MESH`` in gearcore.stiffness.model_fields).
         mesh_periods : int, optional
             Mesh periods to cover; default one revolution of the faulty gear (z_1 for a
             healthy pair or pinion faults, z_2 for gear faults, lcm(z_1, z_2) for both).
@@ -391,14 +392,11 @@ class MeshStiffnessModel:
             Standard deviation, as a pinion angle in rad, of a Gaussian-weighted moving
             average applied to the final curve (seed 004 sec. 3.2); 0 leaves it as it is.
         """
-        require(isinstance(smoothing_sigma, (int, float)) and 0.0 <= smoothing_sigma < math.pi,
-                "smoothing_sigma", smoothing_sigma, "must be a number in [0, pi) rad")
-        require(isinstance(points_per_mesh, (int, np.integer)) and 4 <= points_per_mesh <= 100000,
-                "points_per_mesh", points_per_mesh, "must be an integer in [4, 100000]")
+        SMOOTHING_SIGMA.check(smoothing_sigma)
+        POINTS_PER_MESH.check(points_per_mesh)
         if mesh_periods is None:
             mesh_periods = self._mesh_periods_default()
-        require(isinstance(mesh_periods, (int, np.integer)) and 1 <= mesh_periods <= 200000,
-                "mesh_periods", mesh_periods, "must be an integer in [1, 200000]")
+        MESH_PERIODS.check(mesh_periods)
         if self.fem is not None:
             require(self.table is None, "method", "fem", "a tabulated stiffness replaces the "
                     "computed curve: give the table or the finite-element method, not both")

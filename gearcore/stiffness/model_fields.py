@@ -17,39 +17,22 @@ import math
 
 from ..errors import ParameterError
 from ..fields import Field
+from ..geometry import declarations as G
 from .faults import FAULT_TYPES
 
 DEG = math.pi / 180.0
 
 PAIR_KINDS = ("spur", "helical", "bevel")
 
+#: The geometry's declarations (gearcore.geometry.declarations), in the pair table's order.
+GEOMETRY = (G.TEETH, G.MODULE, G.PRESSURE_ANGLE, G.HELIX_ANGLE, G.FACE_WIDTH, G.CENTER_DISTANCE,
+            G.SHAFT_ANGLE, G.PROFILE_SHIFT, G.ADDENDUM, G.DEDENDUM, G.RACK_TIP_RADIUS, G.BORE_RADIUS)
+
 #: The pair table; ``per_gear`` fields are (pinion, gear) tuples.
 PAIR_FIELDS = (
     Field("kind", "1", "pair kind", type="String", default="spur", choices=PAIR_KINDS,
           enum="PairKind"),
-    Field("teeth", "1", "number of teeth", type="Integer", min=5, per_gear="both",
-          example=36),
-    Field("module", "m", "normal module (bevel: outer transverse module)", file_unit="mm", min=0.0,
-          min_open=True, example=1.5e-3),
-    Field("pressure_angle", "rad", "normal pressure angle", default=20 * DEG, file_unit="deg",
-          min=5 * DEG, max=35 * DEG),
-    Field("helix_angle", "rad", "helix angle at the reference cylinder (0 for spur, non-zero for "
-          "helical)", default=0.0, file_unit="deg", min=-45 * DEG, max=45 * DEG),
-    Field("face_width", "m", "face width", file_unit="mm", min=0.0, min_open=True, example=15e-3),
-    Field("center_distance", "m", "operating centre distance (none: the zero-backlash distance; "
-          "cylindrical pairs)", default=None, file_unit="mm", min=0.0, none_as=0.0),
-    Field("shaft_angle", "rad", "shaft angle (bevel)", default=90 * DEG, file_unit="deg",
-          min=10 * DEG, max=170 * DEG),
-    Field("profile_shift", "1", "profile shift coefficient x", default=0.0, min=-1.5, max=1.5,
-          per_gear="either"),
-    Field("addendum_coefficient", "1", "addendum coefficient h_a*", default=1.0, min=0.0,
-          min_open=True, max=2.0, per_gear="either"),
-    Field("dedendum_coefficient", "1", "dedendum coefficient h_f* (the basic rack's addendum)",
-          default=1.25, min=0.0, min_open=True, max=2.5, per_gear="either"),
-    Field("rack_tip_radius_coefficient", "1", "basic-rack tip radius / module (generates the root "
-          "fillet)", default=0.38, min=0.0, max=0.6, per_gear="either"),
-    Field("bore_radius", "m", "hub bore radius (fillet-foundation term, Sainsot 2004)",
-          file_unit="mm", min=0.0, per_gear="either", example=10e-3),
+    *GEOMETRY,
 )
 
 #: The per-gear tooth proportions, in the order the geometry constructors take them.
@@ -64,6 +47,17 @@ TRANSVERSE_PRESSURE_ANGLE = Field(
 SLICES = Field("slices", "1", "face-width slices (none: 100 for helical and bevel pairs; spur 1, "
                "or 100 when a fault covers only part of the face)", type="Integer", default=None,
                none_as=0, min=1, max=2000)
+
+#: How the stiffness curve is sampled (the ``[stiffness]`` table; ``points_per_mesh`` also a
+#: GearStage key, the resolution of its stiffness table).  4096 samples per period bound the
+#: table of a GearStage FMU (a revolution of a 90-tooth gear: some 3 MB).
+POINTS_PER_MESH = Field("points_per_mesh", "1", "samples per mesh period of the stiffness curve",
+                        type="Integer", default=64, min=4, max=4096)
+MESH_PERIODS = Field("mesh_periods", "1", "mesh periods the curve covers (none: a revolution of the "
+                     "faulty gear)", type="Integer", default=None, min=1, max=200000, fmu="")
+SMOOTHING_SIGMA = Field("smoothing_sigma", "rad", "Gaussian-weighted moving average of the curve, "
+                        "pinion angle", default=0.0, file_unit="deg", key="gwma_sigma_deg", min=0.0,
+                        max=math.pi, max_open=True, fmu="")
 
 #: A tabulated (FEM) stiffness replacing the computed curve (TabulatedStiffness; the file's
 #: ``kind = "table"``, the FMU's ``table.*``).
@@ -183,3 +177,7 @@ FEM_FIELDS = (
           "loaded with (none: 3 x element_size)", default=None, file_unit="mm",
           key="patch_half_width_mm", min=0.0, min_open=True, none_as=0.0, fmu=""),
 )
+
+#: Every key of a ``[stiffness]`` table, declared (gearcore.spec reads them from here).
+STIFFNESS_FIELDS = (SLICES, POINTS_PER_MESH, MESH_PERIODS, SMOOTHING_SIGMA, METHOD, FOUNDATION,
+                    *FEM_FIELDS)

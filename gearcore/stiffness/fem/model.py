@@ -54,11 +54,11 @@ from pathlib import Path
 import numpy as np
 
 from ...errors import ParameterError, mm, require
-from ...fields import check_fields
+from ...fields import check_fields, check_number
 from ...geometry.bevel import BevelPair
 from ...geometry.cylindrical import CylindricalPair
 from ...material import Material
-from ..model_fields import FEM_FIELDS
+from ..model_fields import FEM_FIELDS, POINTS_PER_MESH
 from . import body as _body  # noqa: F401  (bundled into FMUs with the rest of the method)
 from .outline import REFINED_NEIGHBOURS, GearOutline
 
@@ -470,7 +470,7 @@ class FemStiffnessModel:
         z = self.teeth[i]
         return (d + z // 2) % z - z // 2
 
-    def compute(self, points_per_mesh: int = 50, mesh_periods: int | None = None,
+    def compute(self, points_per_mesh: int = POINTS_PER_MESH.default, mesh_periods: int | None = None,
                 smoothing_sigma: float = 0.0):
         """Mesh stiffness over whole revolutions, sampled as the potential-energy model's.
 
@@ -480,16 +480,14 @@ class FemStiffnessModel:
         from ..mesh import MeshStiffness
         from ..tabulated import gwma
 
-        require(isinstance(points_per_mesh, (int, np.integer)) and 4 <= points_per_mesh <= 4096,
-                "points_per_mesh", points_per_mesh,
-                "must be an integer in [4, 4096] for the finite-element method")
+        POINTS_PER_MESH.check(points_per_mesh)
         z1, z2 = self.teeth
         if mesh_periods is None:
             gears = {f.gear for f in self.faults}
             mesh_periods = {frozenset(): z1, frozenset({"pinion"}): z1, frozenset({"gear"}): z2}.get(
                 frozenset(gears), z1 * z2 // math.gcd(z1, z2))
-        require(isinstance(mesh_periods, (int, np.integer)) and 1 <= mesh_periods <= 20000,
-                "mesh_periods", mesh_periods, "must be an integer in [1, 20000]")
+        # a tenth of the potential-energy model's bound: every period solves contacts
+        check_number("mesh_periods", mesh_periods, min=1, max=20000, integer=True)
         t0 = time.perf_counter()
         interp = {}
         for i in range(2):

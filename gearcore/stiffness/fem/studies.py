@@ -27,6 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model_fields import POINTS_PER_MESH
+
 MM = 1e-3
 
 #: Seed 004's reference torque for its method comparison (sec. 2.4), N.m.
@@ -90,7 +92,7 @@ STUDIES = {
 }
 
 
-def run_case(case: Case, points_per_mesh: int = 64, cache_dir=None):
+def run_case(case: Case, points_per_mesh: int = POINTS_PER_MESH.default, cache_dir=None):
     """The mesh stiffness over one mesh period for one case."""
     from ..mesh import MeshStiffnessModel
     from .model import FemOptions, FemStiffnessModel
@@ -112,7 +114,8 @@ def features(res) -> dict:
             "contact ratio": res.contact_ratios["transverse"]}
 
 
-def run_study(name: str, points_per_mesh: int = 64, cache_dir=None, progress=None) -> dict:
+def run_study(name: str, points_per_mesh: int = POINTS_PER_MESH.default, cache_dir=None,
+              progress=None) -> dict:
     """Label -> result of each case of study ``name``."""
     out = {}
     cases = STUDIES[name]
