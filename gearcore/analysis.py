@@ -262,6 +262,31 @@ def signature(x, fs: float, meshes: dict, signal: str = "signal", harmonics: int
     return SignalSignature(signal, fs, x.size / fs, float(np.sqrt(np.mean((x - x.mean()) ** 2))), out)
 
 
+#: The analysis of a run starts after the system's settling time, but at most half way
+#: through the run: a run shorter than twice the settling time keeps half of its samples
+#: instead of none.
+SETTLE_FRACTION = 0.5
+
+
+def default_settle(settle_s: float, duration: float) -> float:
+    """The settling time a run of ``duration`` s leaves out by default: the system's
+    ``settle_s``, at most :data:`SETTLE_FRACTION` of the run.
+
+    >>> default_settle(0.1, 1.0), default_settle(0.1, 0.05)
+    (0.1, 0.025)
+    """
+    return min(float(settle_s), SETTLE_FRACTION * float(duration))
+
+
+def analysis_start(info: dict, duration: float, settle: float | None = None) -> tuple:
+    """Where the analysis of a run starts, and the name a message gives it: the ``--settle``
+    the user gave, else the run's default (:func:`default_settle` of its ``settle_s``)."""
+    if settle is None:
+        return (default_settle(info.get("settle_s", 0.0), duration),
+                "settle (the default: the system's settle_s, at most half the run; set --settle)")
+    return float(settle), "--settle"
+
+
 def result_signature(result, signal: str | None = None, settle: float | None = None,
                      meshes: list | None = None, harmonics: int = 3, orders: int = 3) -> SignalSignature:
     """Fault signature of a :class:`~gearcore.dynamics.result.SimulationResult` signal.
@@ -284,9 +309,9 @@ def result_signature(result, signal: str | None = None, settle: float | None = N
             if m not in kin:
                 raise ParameterError("--mesh", m, f"unknown; have {', '.join(kin)}")
         kin = {m: kin[m] for m in meshes}
-    settle = float(info.get("settle_s", 0.0)) if settle is None else settle
+    settle, settle_name = analysis_start(info, result.duration, settle)
     part = result.after(settle)
     if part.time.size < 16:
-        raise ParameterError("--settle", settle, f"leaves {part.time.size} samples; the run is "
+        raise ParameterError(settle_name, settle, f"leaves {part.time.size} samples; the run is "
                              f"{result.duration:.4g} s long")
     return signature(part[signal], result.sample_rate, kin, signal, harmonics, orders)

@@ -7,6 +7,7 @@ and exit status 2.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import errno
 import os
 import sys
@@ -18,6 +19,8 @@ from . import __version__
 from . import interrupt
 from .choices import COUPLINGS, ENGINES, KINDS
 from .errors import GearcoreError, InputError, ParameterError
+from .fields import check_number
+from .stiffness.model_fields import POINTS_PER_MESH
 from .outputs import PLOT_SUFFIXES, check_file, check_folder, deferred_signals
 
 EXIT_USAGE = 2
@@ -25,12 +28,9 @@ EXIT_USAGE = 2
 
 def _positive_int(text: str) -> int:
     try:
-        value = int(text)
-    except ValueError:
+        return check_number("N", int(text), min=1, integer=True)
+    except (ValueError, ParameterError):  # argparse prefixes the option's name
         raise argparse.ArgumentTypeError(f"{text!r}: must be an integer > 0") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: must be an integer > 0")
-    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -46,7 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--out", required=True, metavar="CSV", help="output CSV file")
     t.add_argument("--plot", metavar="PNG", help="also write a plot (healthy vs faulty)")
     t.add_argument("--points-per-mesh", type=_positive_int, metavar="N",
-                   help="samples per mesh period (default: the spec's, else 50)")
+                   help=f"samples per mesh period (default: the spec's, else {POINTS_PER_MESH.default})")
     t.add_argument("--slices", type=_positive_int, metavar="N",
                    help="face-width slices (default: the spec's, else 100 for helical and "
                         "bevel pairs, 1 for spur pairs unless a fault covers part of the face)")
@@ -69,8 +69,8 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--study", choices=("torque", "center", "bore", "mesh", "methods", "all"),
                     default="all", help="which study (default all)")
     st.add_argument("--out", required=True, metavar="DIR", help="folder for the figures")
-    st.add_argument("--points-per-mesh", type=_positive_int, default=64, metavar="N",
-                    help="samples per mesh period (default 64)")
+    st.add_argument("--points-per-mesh", type=_positive_int, default=POINTS_PER_MESH.default, metavar="N",
+                    help=f"samples per mesh period (default {POINTS_PER_MESH.default})")
     st.set_defaults(func=_cmd_tvms_study)
 
     r = sub.add_parser("run", help="simulate a system scenario",
@@ -189,8 +189,7 @@ def _cmd_tvms(args) -> int:
     method = args.method or spec.method
     methods = ("pe", "fem") if method == "both" else (method,)
     ppm = args.points_per_mesh or spec.points_per_mesh
-    if ppm < 4:
-        raise ParameterError("--points-per-mesh", ppm, "must be an integer >= 4")
+    POINTS_PER_MESH.check(ppm, "--points-per-mesh")
     results, models, times = {}, {}, {}
     for m in methods:
         t0 = time.perf_counter()
@@ -226,8 +225,7 @@ def _cmd_tvms_study(args) -> int:
     from .progress import Progress
 
     out = check_folder(args.out, "--out")
-    if args.points_per_mesh < 4:
-        raise ParameterError("--points-per-mesh", args.points_per_mesh, "must be an integer >= 4")
+    POINTS_PER_MESH.check(args.points_per_mesh, "--points-per-mesh")
     names = list(STUDIES) if args.study == "all" else [args.study]
     for name in names:
         bar = Progress(f"tvms-study {name}", None, after=0.0)
@@ -265,15 +263,15 @@ def _cmd_run(args) -> int:
     if args.plot:
         check_folder(args.plot, "--plot", inputs=[args.system])
     duration = args.duration
-    if duration is not None and not duration > 0:
-        raise ParameterError("--duration", duration, "must be > 0 s")
-    if args.sample_rate is not None and not args.sample_rate > 0:
-        raise ParameterError("--sample-rate", args.sample_rate, "must be > 0 Hz")
+    if duration is not None:
+        check_number("--duration", duration, "s", min=0.0, min_open=True)
+    if args.sample_rate is not None:
+        check_number("--sample-rate", args.sample_rate, "Hz", min=0.0, min_open=True)
     from .dynamics.description import load_description
     from .dynamics.result import CsvStream, SimulationResult
     from .scenario import check_run_size
 
-    defaults = load_description(_system_file(args.system)).defaults
+    defaults = load_description(_system_file(args.system)).defaults_for(args.scenario, args.set)
     samples = check_run_size(defaults["duration"] if duration is None else duration,
                              defaults["sample_rate"] if args.sample_rate is None else args.sample_rate)
     bar = Progress(f"{Path(args.system).name}/{args.scenario}", duration)
@@ -363,7 +361,8 @@ def _cmd_export_ssp(args) -> int:
     out = check_file(args.out, "--out", inputs=[_system_file(args.system), *_fmu_inputs()])
     desc = load_description(_system_file(args.system))
     system = desc.build(args.scenario, args.set)
-    path = export_ssp(system, out, DEFAULT_FMU_DIR, desc.defaults["duration"], args.coupling)
+    path = export_ssp(system, out, DEFAULT_FMU_DIR, desc.defaults_for(args.scenario, args.set)["duration"],
+                      args.coupling)
     print(f"{path}: {len(system.components)} components, scenario {args.scenario}")
     return 0
 
@@ -376,13 +375,23 @@ def _cmd_export_osp(args) -> int:
     out = check_folder(args.out, "--out", inputs=[args.system])
     desc = load_description(_system_file(args.system))
     system = desc.build(args.scenario, args.set)
-    fs = desc.defaults["sample_rate"]
-    step = 1.0 / fs if args.step is None else args.step
-    if not step > 0:
-        raise ParameterError("--step", args.step, "must be > 0 s")
+    fs = desc.defaults_for(args.scenario, args.set)["sample_rate"]
+    step = 1.0 / fs if args.step is None else check_number("--step", args.step, "s", min=0.0,
+                                                           min_open=True)
     path = export_osp(system, out, DEFAULT_FMU_DIR, step, sample_rate=fs)
     print(f"{path}: {len(system.components)} simulators, scenario {args.scenario}, base step {step:.6g} s")
     return 0
+
+
+@contextlib.contextmanager
+def _too_short_for_analysis(duration: float):
+    """The demo's analysis refuses a run too short for it: the message names --duration, the
+    option the user gave, not the analysis parameter it ran out of."""
+    try:
+        yield
+    except InputError as err:
+        raise ParameterError("--duration", duration, f"too short for the demo's analysis (default "
+                             f"1 s): {err}") from None
 
 
 def _cmd_demo(args) -> int:
@@ -394,8 +403,7 @@ def _cmd_demo(args) -> int:
     from .systems import system_dir
 
     root = system_dir("two_stage_spur")
-    if not args.duration > 0:
-        raise ParameterError("--duration", args.duration, "must be > 0 s")
+    check_number("--duration", args.duration, "s", min=0.0, min_open=True)
     out = check_folder(args.out, "--out")
     out.mkdir(parents=True, exist_ok=True)
     sigs = {}
@@ -409,14 +417,16 @@ def _cmd_demo(args) -> int:
             result.to_csv(out / f"{scen}.csv")
         if result.partial:
             return _partial_status(out / f"{scen}.csv", result.message)
-        plot_result(result, out / scen)
-        sigs[scen] = result_signature(result)
+        with _too_short_for_analysis(args.duration):
+            plot_result(result, out / scen)
+            sigs[scen] = result_signature(result)
         print(f"  {scen}: {result.duration:.3g} s co-simulated in {result.info['run_time_s']:.1f} s")
     print()
     print(_signature_table(sigs))
     from .report import write_report
     report = out / "report.html"
-    write_report(out / "chipped.csv", report, out / "healthy.csv", figures_dir=out / "report")
+    with _too_short_for_analysis(args.duration):
+        write_report(out / "chipped.csv", report, out / "healthy.csv", figures_dir=out / "report")
     print(f"\nCSV, JSON and plots in {out}/")
     print(f"report (healthy against chipped): {report}")
     return 0

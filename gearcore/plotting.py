@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import re
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -445,7 +446,9 @@ def time_figure(view):
     ax.set_xlim(t[0], t[-1])
     ax.set_title(f"{lab.name}: the whole record of {view.name}", loc="left")
     ax.set_xlabel("time [s]")
-    ax.set_ylabel(lab.text)
+    # this row is the lowest: the full label would run into the next row's; the title names
+    # the signal, the axis keeps its symbol and unit
+    ax.set_ylabel(f"{lab.symbol} [{lab.unit}]" if lab.symbol else textwrap.fill(lab.text, 24))
     _legend(ax, ncol=4, loc="lower right")
 
     def zoom(ax, y_f, y_b, ylab, title):
@@ -690,18 +693,21 @@ def envelope_figure(view):
         kb2 = kb & (envb.frequency_Hz >= 0.5 * fr)
         if kb2.any():
             top = max(top, float(np.nanmax(envb.amplitude[kb2] * lab.scale)))
-    for n in range(1, 13):
+    # every shown line is labelled, inside the axes' headroom: above the axes the legend
+    # would hide the last ones
+    for n in range(1, int(fmax / fr) + 1):
         ax.axvline(n * fr, color=FAULT_MARK, lw=0.8, ls="--", alpha=0.6, zorder=0)
-        ax.text(n * fr, 1.0, f"{n}×", transform=ax.get_xaxis_transform(), ha="center", va="bottom",
-                fontsize=8, color="#a04000")
+        ax.text(n * fr, 0.985, f"{n}×", transform=ax.get_xaxis_transform(), ha="center", va="top",
+                fontsize=8, color="#a04000", gid="harmonic-label",
+                bbox={"facecolor": "white", "edgecolor": "none", "pad": 0.5, "alpha": 0.8})
     ax.set_xlim(0, fmax)
-    ax.set_ylim(0, top * 1.15)
+    ax.set_ylim(0, top * 1.2)
     lo, hi = view.envelope_band
     ax.set_xlabel(f"frequency [Hz] (dashed: n × f_r, the {view.shaft_text} at {fr:.3f} Hz)")
     ax.set_ylabel(f"envelope amplitude [{lab.unit}]")
     ax.set_title(f"envelope spectrum of {lab.name}, band {lo:.0f}–{hi:.0f} Hz around "
                  f"{view.envelope_harmonic}×f_m of {view.mesh} ({view.envelope_harmonic * view.fm:.1f} Hz)",
-                 loc="left", pad=14)
+                 loc="left")
     _legend(ax)
     fig.suptitle(f"Envelope spectrum — {view.title}", fontweight="bold")
     return fig

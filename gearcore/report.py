@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .analysis import fault_text, result_signature
+from .analysis import analysis_start, fault_text, result_signature
 from .errors import ParameterError
 from .signals import (
     amplitude_spectrum,
@@ -331,9 +331,9 @@ class ReportData:
             raise ParameterError("--signal", signal, f"no such column; have {', '.join(result.signals)}")
         if baseline is not None:
             _check_baseline(result, baseline, signal, names[1] or "baseline")
-        settle = float(info.get("settle_s", 0.0)) if settle is None else float(settle)
+        settle, settle_name = analysis_start(info, result.duration, settle)
         if not 0.0 <= settle < result.duration:
-            raise ParameterError("--settle", settle, f"must lie in [0, {result.duration:.4g}) s")
+            raise ParameterError(settle_name, settle, f"must lie in [0, {result.duration:.4g}) s")
         faults = parse_faults(info)
         if faults:
             mesh, gear, tooth, _ = faults[0]
@@ -383,7 +383,7 @@ class ReportData:
 
         taus, n0 = revolutions(result, theta, 0.0)
         if taus.size < 2:
-            raise ParameterError("--settle", settle, f"leaves {result.duration - settle:.4g} s, "
+            raise ParameterError(settle_name, settle, f"leaves {result.duration - settle:.4g} s, "
                                  f"less than one whole revolution of the {gear} shaft of {mesh} "
                                  f"({period:.4g} s) for the TSA")
         # where the faulty tooth acts: located from the stiffness column (else tooth k at 360 k/z)
@@ -465,19 +465,20 @@ class ReportData:
         Returns
         -------
         list of dict
-            ``group``, ``name``, ``unit``, ``baseline``, ``value``, ``ratio``, ``dB`` (for
-            amplitudes; ``None`` otherwise) and ``flag`` (a change of 2x / 6 dB or more).
+            ``group``, ``mesh`` (the mesh the row belongs to), ``name``, ``unit``, ``baseline``,
+            ``value``, ``ratio``, ``dB`` (for amplitudes; ``None`` otherwise) and ``flag`` (a
+            change of 2x / 6 dB or more).
         """
         unit = self.label.unit
         sc = self.label.scale
         rows = []
 
-        def add(group, name, kind, value, base):
+        def add(group, mesh, name, kind, value, base):
             ratio = (value / base) if (base is not None and base not in (0.0,) and
                                       np.isfinite(base) and np.isfinite(value)) else None
             db = (20.0 * math.log10(ratio) if kind == "amplitude" and ratio and ratio > 0 else None)
             flag = ratio is not None and (ratio >= 2.0 or ratio <= 0.5)
-            rows.append({"group": group, "name": name, "unit": unit if kind == "amplitude" else "",
+            rows.append({"group": group, "mesh": mesh, "name": name, "unit": unit if kind == "amplitude" else "",
                          "baseline": base, "value": value, "ratio": ratio, "dB": db, "flag": flag})
 
         sig, sb = self.signature, self.baseline_signature
@@ -485,14 +486,15 @@ class ReportData:
             mb = sb.mesh(m.mesh) if sb is not None else None
             grp = f"{m.mesh} spectrum lines (sidebands at ± n × {m.shaft} shaft {m.shaft_frequency_Hz:.3f} Hz)"
             for h in range(1, self.harmonics + 1):
-                add(grp, f"{h} × f_m = {h * m.mesh_frequency_Hz:.2f} Hz", "amplitude",
+                add(grp, m.mesh, f"{h} × f_m = {h * m.mesh_frequency_Hz:.2f} Hz", "amplitude",
                     m.line(h, 0) * sc, mb.line(h, 0) * sc if mb else None)
-                add(grp, f"sidebands of {h} × f_m, Σ n = ±1..3", "amplitude",
+                add(grp, m.mesh, f"sidebands of {h} × f_m, Σ n = ±1..3", "amplitude",
                     m.sideband_sum(h, 3) * sc, mb.sideband_sum(h, 3) * sc if mb else None)
             if m.mesh == self.mesh:
                 for i, (_, a) in enumerate(m.shaft_harmonics, start=1):
                     ab = mb.shaft_harmonics[i - 1][1] if mb else None
-                    add(grp, f"{i} × f_r = {i * m.shaft_frequency_Hz:.2f} Hz ({m.shaft} shaft)", "amplitude",
+                    add(grp, m.mesh, f"{i} × f_r = {i * m.shaft_frequency_Hz:.2f} Hz ({m.shaft} shaft)",
+                        "amplitude",
                         a * sc, ab * sc if ab is not None else None)
         ind = sig.mesh(self.mesh).indicators
         ind_b = sb.mesh(self.mesh).indicators if sb is not None else {}
@@ -501,7 +503,7 @@ class ReportData:
             if key in ind:
                 v = ind[key] * (sc if kind == "amplitude" else 1.0)
                 b = ind_b.get(key)
-                add(grp, text, kind, v, (b * (sc if kind == "amplitude" else 1.0)) if b is not None else None)
+                add(grp, self.mesh, text, kind, v, (b * (sc if kind == "amplitude" else 1.0)) if b is not None else None)
         return rows
 
     def findings(self) -> list:
@@ -538,7 +540,9 @@ class ReportData:
             rows.sort(key=lambda r: -abs(math.log(r["ratio"])))
             for r in rows[:4]:
                 change = f"{r['dB']:+.1f} dB" if r["dB"] is not None else f"{r['ratio']:.3g} ×"
-                out.append(f"{r['name']}: {_fmt(r['value'])} against {_fmt(r['baseline'])} ({change}).")
+                # two meshes have lines of the same name: the bullet says whose it is
+                out.append(f"{r['mesh']}, {r['name']}: {_fmt(r['value'])} against "
+                           f"{_fmt(r['baseline'])} ({change}).")
         return out
 
 

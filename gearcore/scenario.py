@@ -10,11 +10,13 @@ from __future__ import annotations
 import math
 import time
 
+from .analysis import default_settle
 from .dynamics.description import load_description
 from .dynamics.plausibility import check_operating_point
 from .dynamics.reference import ReferenceModel
 from .dynamics.result import SimulationResult
 from .errors import ParameterError
+from .fields import check_number
 from .systems import system_dir as resolve
 
 from .choices import ENGINES  # noqa: E402
@@ -44,10 +46,8 @@ MAX_SAMPLES = 100_000_000
 def check_run_size(duration: float, sample_rate: float) -> int:
     """The samples of a run of ``duration`` s at ``sample_rate`` Hz; refuses a run of more
     than :data:`MAX_SAMPLES` (a ParameterError naming --duration and --sample-rate)."""
-    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
-        raise ParameterError("--duration", duration, "must be a finite number > 0 s")
-    if not (isinstance(sample_rate, (int, float)) and math.isfinite(sample_rate) and sample_rate > 0):
-        raise ParameterError("--sample-rate", sample_rate, "must be a finite number > 0 Hz")
+    check_number("--duration", duration, "s", min=0.0, min_open=True)
+    check_number("--sample-rate", sample_rate, "Hz", min=0.0, min_open=True)
     samples = duration * sample_rate
     if not samples <= MAX_SAMPLES:
         raise ParameterError("--duration x --sample-rate", f"{duration:g} s x {sample_rate:g} Hz",
@@ -102,8 +102,8 @@ def run_scenario(system_dir, scenario: str = "healthy", engine: str = "reference
     if engine not in ENGINES:
         raise ParameterError("--engine", engine, f"must be one of {', '.join(ENGINES)}")
     desc = load_description(resolve(system_dir))
-    defaults = desc.defaults
     system = desc.build(scenario, overrides)
+    defaults = desc.defaults_for(scenario, overrides)
     duration = defaults["duration"] if duration is None else duration
     fs = defaults["sample_rate"] if sample_rate is None else sample_rate
     check_run_size(duration, fs)
@@ -123,7 +123,8 @@ def run_scenario(system_dir, scenario: str = "healthy", engine: str = "reference
     result.info.update({
         "system": desc.name, "scenario": scenario, "engine": engine,
         "description": desc.scenarios[scenario].get("description", ""),
-        "overrides": list(overrides), "duration_s": duration, "settle_s": defaults["settle"],
+        "overrides": list(overrides), "duration_s": duration,
+        "settle_s": default_settle(defaults["settle"], duration),
         "default_signal": defaults["signal"], "meshes": mesh_kinematics(model),
         "static_mesh_force_N": dict(zip(model.operating_point.mesh_names,
                                         map(float, model.operating_point.mesh_force))),

@@ -90,6 +90,82 @@ def test_table_flags_the_fault(runs):
     assert np.allclose(np.diff(view.passes), 1 / view.fr, rtol=2e-3)
 
 
+@pytest.fixture(scope="module")
+def view(runs):
+    return ReportData.build(SimulationResult.from_csv(runs / "chipped.csv"),
+                            SimulationResult.from_csv(runs / "healthy.csv"))
+
+
+def test_at_a_glance_bullets_name_their_mesh(view):
+    """Both meshes have lines of the same names (1 × f_m, its sidebands): each change bullet
+    says which mesh it belongs to, so no two bullets read alike."""
+    meshes = [m.mesh for m in view.signature.meshes]
+    assert meshes == ["stage1", "stage2"]
+    changes = view.findings()[2:]
+    assert len(changes) == 4  # the four largest changes against the baseline
+    for text in changes:
+        assert any(text.startswith(f"{m}, ") for m in meshes), text
+    assert len(set(changes)) == len(changes)
+    rows = view.table()
+    assert {r["mesh"] for r in rows} == set(meshes)
+
+
+def _label_boxes(fig):
+    """Window extents of every axes' title and axis labels, as matplotlib's renderer draws them."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    out = []
+    for i, ax in enumerate(fig.axes):
+        for what, t in (("ylabel", ax.yaxis.label), ("xlabel", ax.xaxis.label), ("title", ax.title)):
+            if t.get_text() and t.get_visible():
+                out.append((f"axes {i} {what} {t.get_text()!r}", t.get_window_extent(renderer)))
+    return out
+
+
+@pytest.mark.parametrize("key", sorted(FIGURES))
+def test_figure_labels_do_not_overlap(view, key):
+    import matplotlib.pyplot as plt
+
+    from gearcore import plotting
+    from gearcore.report import FIGURES as REPORT_FIGURES
+
+    fn = dict((k, f) for k, f, _ in REPORT_FIGURES)[key]
+    fig = getattr(plotting, fn)(view)
+    try:
+        boxes = _label_boxes(fig)
+        clashes = [(a, b) for i, (a, ba) in enumerate(boxes) for b, bb in boxes[i + 1:] if ba.overlaps(bb)]
+        assert not clashes, clashes
+    finally:
+        plt.close(fig)
+
+
+def test_envelope_labels_every_shown_shaft_harmonic(view):
+    """Fig. 5 marks n × f_r up to the axis' end, and every mark has its visible label."""
+    import math
+
+    import matplotlib.pyplot as plt
+
+    from gearcore.plotting import envelope_figure
+
+    fig = envelope_figure(view)
+    try:
+        ax = fig.axes[0]
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+        labels = [t for t in ax.texts if t.get_gid() == "harmonic-label"]
+        shown = math.floor(ax.get_xlim()[1] / view.fr)
+        assert shown == 12  # the axis spans 12.5 f_r
+        assert [t.get_text() for t in labels] == [f"{n}×" for n in range(1, shown + 1)]
+        legend = ax.get_legend().get_window_extent(renderer)
+        inside = ax.get_window_extent(renderer)
+        for t in labels:
+            box = t.get_window_extent(renderer)
+            assert not box.overlaps(legend), t.get_text()
+            assert inside.x0 <= box.x0 and box.x1 <= inside.x1 and box.y1 <= inside.y1, t.get_text()
+    finally:
+        plt.close(fig)
+
+
 def test_figures_have_titles_and_labelled_axes(page):
     files = sorted(p.name for p in (page.parent / "figures").iterdir())
     assert files == sorted(f"{k}.{e}" for k in FIGURES for e in ("png", "svg"))
