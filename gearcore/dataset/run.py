@@ -1,14 +1,19 @@
-"""Running a sweep on Dask: one task per simulation, results written by the workers.
+"""Running a sweep on Dask: one task per simulation, signals written by the workers,
+records committed by the client.
 
 Each task (:func:`execute_run`) simulates one :class:`~gearcore.dataset.spec.RunSpec` with
 :func:`~gearcore.scenario.run_scenario`, adds the measurement noise, computes the fault
-signature and writes the run's signals and record into the dataset itself; only the small
-record travels back to the client.  A run that fails (divergence, an exception) is a
-record with status ``failed`` and the reason.  A worker that dies while running a task
-lets the scheduler give the task to another worker (``allowed_failures`` times); after
-that the client records the run as failed with the reason.  Ctrl-C and SIGTERM cancel the
-remaining tasks, close the cluster and rebuild the runs table from the records, so the
-dataset is consistent and a rerun computes only what is missing.
+signature and writes the run's signals into the dataset; the small record travels back to
+the client, which checks the signals are on its disk and commits the record with the runs
+table (:class:`~gearcore.dataset.store.Committer`), then releases the task's result, so a
+worker that dies later costs nothing that was already stored.  The dataset folder is made
+absolute on the client and every worker must show it can write there before a run starts.
+A run that fails (divergence, an exception) is a record with status ``failed`` and the
+reason.  A worker that dies while running a task lets the scheduler give the task to
+another worker (``allowed_failures`` times); after that the client records the run as
+failed with the reason.  Ctrl-C and SIGTERM cancel the remaining tasks, commit the results
+in hand and close the cluster; runs still computing on the workers are not recorded, so
+the dataset stays consistent and a rerun computes only what is missing.
 """
 
 from __future__ import annotations
@@ -30,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, ParameterError
-from . import store
+from . import channels, store
 from .spec import SweepSpec, RunSpec
 
 
@@ -53,16 +58,26 @@ def effective_faults(desc, scenario: str, overrides) -> list:
     return faults
 
 
-def run_params(run: RunSpec) -> dict:
-    """The parameter columns of a run (overrides of faults appear among the labels)."""
+def run_params(run: RunSpec, desc=None) -> dict:
+    """The parameter columns of a run (overrides of faults appear among the labels).
+
+    With the system description ``desc`` the operating conditions are filled in too
+    (:func:`~gearcore.dataset.channels.operating_conditions`), varied or not.
+    """
     p = {"system": Path(run.system_dir).name, "engine": run.engine, "scenario": run.scenario,
          "duration_s": run.duration, "sample_rate_Hz": run.sample_rate,
-         "noise_snr_dB": run.noise_snr_dB, "noise_seed": run.noise_seed}
+         "noise_snr_dB": run.noise_snr_dB, "noise_seed": run.noise_seed,
+         "condition_id": run.condition_id, "replicate": 0 if run.replicate is None else run.replicate,
+         "split": run.split, "split_group": run.group}
     if run.steps_per_sample is not None:
         p["steps_per_sample"] = run.steps_per_sample
-    for k, v in run.overrides:
+    if desc is not None:
+        p.update(channels.operating_conditions(desc, run.scenario, run.set_texts))
+    for k, v in run.all_overrides:
         if not k.startswith("fault["):
             p[k] = v
+    for k, v in run.variability:
+        p[f"variability.{k}"] = v
     return p
 
 
@@ -116,7 +131,13 @@ def simulate(run: RunSpec, fmu_dir=None):
 
 
 def execute_run(run: RunSpec, out, fmu_dir=None) -> dict:
-    """Simulate, analyse and store one run; return its record (never raises for a bad run).
+    """Simulate, analyse and store one run's signals; return its record (never raises for a
+    bad run).
+
+    The record is not written here: the sweep's client commits it (records and runs table
+    together, :class:`~gearcore.dataset.store.Committer`), so a run is in the dataset only
+    once the client has it, and nothing a worker finishes after the client stopped can make
+    the runs table disagree with the records.
 
     Parameters
     ----------
@@ -130,9 +151,9 @@ def execute_run(run: RunSpec, out, fmu_dir=None) -> dict:
     Returns
     -------
     dict
-        The record written to ``records/<run_id>.json``: run id, status (``ok`` or
-        ``failed``), message, params, labels, signature columns and the full signature,
-        warnings, wall time (s), samples, worker.
+        The record to commit as ``records/<run_id>.json``: run id, status (``ok`` or
+        ``failed``), message, params, labels, signature columns and the full signature
+        (``signature_full``), warnings, wall time (s), samples, worker.
     """
     from ..analysis import result_signature
     from ..dynamics.description import load_description
@@ -145,17 +166,27 @@ def execute_run(run: RunSpec, out, fmu_dir=None) -> dict:
         warnings.simplefilter("always")
         try:
             desc = load_description(run.system_dir)
+            rec["params"] = run_params(run, desc)
             rec["labels"] = store.fault_labels(effective_faults(desc, run.scenario, run.set_texts))
+            system = desc.build(run.scenario, run.set_texts)
+            rec["labels"].update(channels.stiffness_severity(system, run.system_dir, run.system_hash,
+                                                             run.scenario, run.set_texts))
             result = simulate(run, fmu_dir)
             missing = [s for s in run.signals if s not in result.signals]
             if missing:
                 raise KeyError(f"the run has no signal {missing[0]!r}")
             sig = {s: result.signals[s] for s in run.signals}
+            if run.transfer is not None:
+                # the housing carries vibration to the accelerometers, not the mesh's own outputs
+                sig = {k: channels.apply_transfer(v, run.sample_rate, run.transfer)
+                       if store.signal_unit(k) == "m_per_s2" else v for k, v in sig.items()}
             if run.noise_snr_dB is not None:
                 sig = add_noise(sig, run.noise_snr_dB, run.noise_seed)
             rec["samples"] = int(result.time.size)
             rec["run_time_s"] = float(result.info.get("run_time_s", math.nan))
-            store.write_signals(out, run.run_id, result.time, sig)
+            extra = channels.shaft_channels(result.time, result.signals) if run.tachometer else {}
+            store.write_signals(out, run.run_id, result.time, {**sig, **extra},
+                                store.signal_metadata(run, list(sig), list(extra)))
             if result.partial:
                 rec["message"] = result.message
             else:
@@ -173,8 +204,7 @@ def execute_run(run: RunSpec, out, fmu_dir=None) -> dict:
     rec["warnings"] = sorted({str(w.message) for w in caught})
     rec["wall_time_s"] = time.perf_counter() - t0
     rec["finished_at"] = store._now()
-    store.write_record(out, rec)
-    return {k: v for k, v in rec.items() if k != "signature_full"}
+    return rec
 
 
 def _died_record(run: RunSpec, reason: str) -> dict:
@@ -305,24 +335,22 @@ def make_client(scheduler: str | None = None, workers: int | None = None, allowe
     return Client(cluster), cluster
 
 
-def _completed(futures, stop):
-    """The futures as they complete, looking at ``stop`` (a signal's name once one came)
-    every half second: a SIGINT or SIGTERM then raises KeyboardInterrupt here, between two
-    records (a wait inside Dask's own loop would hold it until the next run ends)."""
-    from distributed import TimeoutError as DaskTimeout
-    from distributed import wait
+def _completed_batches(pending: dict, stop):
+    """Lists of the futures in ``pending`` that have completed (empty while none has), looking at
+    ``stop`` (a signal's name once one came) every 50 ms: a SIGINT or SIGTERM then raises
+    KeyboardInterrupt here, between two commits (a wait inside Dask's own loop would hold
+    it until the next run ends).  Only the futures still in ``pending`` are referenced."""
+    from distributed import as_completed
 
-    pending = list(futures)
-    while pending:
+    ac = as_completed(list(pending.values()))
+    while not ac.is_empty():
         if stop:
             raise KeyboardInterrupt(stop[0])
-        try:
-            done = wait(pending, timeout=0.5, return_when="FIRST_COMPLETED").done
-        except (DaskTimeout, TimeoutError):
+        if not ac.has_ready():
+            time.sleep(0.05)
+            yield []  # the caller's chance to commit what waits
             continue
-        for fut in [f for f in pending if f in done]:
-            pending.remove(fut)
-            yield fut
+        yield ac.next_batch(block=False)
 
 
 def run_sweep(spec: SweepSpec, out, scheduler: str | None = None, workers: int | None = None,
@@ -358,7 +386,8 @@ def run_sweep(spec: SweepSpec, out, scheduler: str | None = None, workers: int |
     SweepSummary
         Counts, wall time and the rebuilt runs table.
     """
-    out = Path(out)
+    # the workers resolve a relative path in their own folder: only an absolute one is shared
+    out = Path(out).expanduser().resolve()
     with _dataset_lock(out, progress):
         return _run_sweep(spec, out, scheduler, workers, progress, fmu_dir, task, allowed_failures, client)
 
@@ -386,13 +415,69 @@ def _dataset_lock(out: Path, progress: bool):
             fcntl.flock(lock, fcntl.LOCK_UN)
 
 
+def _probe_write(path: str, token: str) -> str:
+    """Run on a worker: write a file holding ``token`` into ``path``; return its name."""
+    name = Path(path) / f".reach-{token}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+    name.write_text(token)
+    return str(name)
+
+
+def check_workers_reach(client, out: Path) -> None:
+    """Refuse a dataset folder that a worker cannot write or that the client does not share.
+
+    Every worker writes a probe file into ``out``; the client must then see each one with
+    its content.  A worker on another machine (or in another folder: a relative path) would
+    otherwise write the runs where the client never looks.
+
+    Raises
+    ------
+    ParameterError
+        Naming the folder and the first worker that failed.
+    """
+    token = uuid.uuid4().hex
+    try:
+        written = client.run(_probe_write, str(out), token)
+    except Exception as exc:  # a worker raised (no such folder, read-only, ...)
+        raise ParameterError("--out", str(out), f"a Dask worker cannot write there ({type(exc).__name__}: "
+                             f"{exc}); give a folder every worker and this client share") from None
+    if not written:
+        raise ParameterError("--scheduler", str(client.scheduler.address if client.scheduler else None),
+                             "has no workers")
+    try:
+        for worker, name in written.items():
+            p = Path(name)
+            try:
+                seen = p.read_text() == token
+            except OSError:
+                seen = False
+            if not seen:
+                raise ParameterError("--out", str(out), f"is not shared: worker {worker} wrote {name} there, "
+                                     "which this client does not see; give a folder every worker and "
+                                     "this client share")
+    finally:
+        for name in written.values():
+            with contextlib.suppress(OSError):
+                Path(name).unlink()
+
+
+def _confirmed(rec: dict, run: RunSpec, out: Path) -> dict:
+    """The record as reported, or a failed one when its signals are not in ``out``."""
+    if rec.get("status") == "ok" and not store.signals_path(out, run.run_id).is_file():
+        return _died_record(run, f"the worker {rec.get('worker')} reported the run done, but its signals "
+                                 f"are not in the dataset ({store.signals_path(out, run.run_id).name} "
+                                 "missing): the worker does not share the dataset folder")
+    return rec
+
+
 def _run_sweep(spec, out, scheduler, workers, progress, fmu_dir, task, allowed_failures, client):
+    store.recover(out)
     runs = spec.runs()
     done = store.completed(out) if (out / store.MANIFEST).is_file() else set()
     todo = [r for r in runs if r.run_id not in done]
     spec.validate(runs, skip=done)  # the done ones built and ran (the system's hash is in their id)
     store.prepare(out, spec, [r.run_id for r in runs])
     store.clean_temporary(out)
+    records = {r["run_id"]: r for r in store.read_records(out)}
     if spec.engine == "fmi" and fmu_dir is None:
         fmu_dir = out / "fmus"
     task = task or execute_run
@@ -400,7 +485,8 @@ def _run_sweep(spec, out, scheduler, workers, progress, fmu_dir, task, allowed_f
     failed = 0
     own = None
     created = False
-    futures = []
+    committer = store.Committer(out, records)
+    pending = {}  # key -> future of the runs not yet stored; a stored one is released at once
     bar = SweepProgress(spec.name, len(todo)) if progress and todo else None
     old_handlers = {}
     stop = []  # the name of the first SIGINT or SIGTERM: the loop below stops at it
@@ -418,30 +504,38 @@ def _run_sweep(spec, out, scheduler, workers, progress, fmu_dir, task, allowed_f
                 created = True
                 client, own = make_client(scheduler, min(workers or os.cpu_count() or 1, len(todo))
                                           if not scheduler else workers, allowed_failures)
+            check_workers_reach(client, out)
             by_key = {}
             batch = uuid.uuid4().hex[:12]  # keys unique per sweep: no stale erred task is reused
             for r in todo:
                 f = client.submit(task, r, str(out), None if fmu_dir is None else str(fmu_dir),
                                   key=f"gearcosim-run-{r.run_id}-{batch}", pure=False)
                 by_key[f.key] = r
-                futures.append(f)
-            for fut in _completed(futures, stop):
-                run = by_key[fut.key]
-                try:
-                    rec = fut.result()
-                except Exception as exc:  # KilledWorker, or a task that raised
-                    name = type(exc).__name__
-                    why = ("its worker process died while running it" if name == "KilledWorker"
-                           else "the task raised")
-                    rec = _died_record(run, f"{why} ({name}: {exc})")
-                    store.write_record(out, rec)
-                failed += rec["status"] != "ok"
-                if bar:
-                    bar.update(rec["status"] != "ok")
+                pending[f.key] = f
+            for futs in _completed_batches(pending, stop):
+                new = []
+                for fut in futs:
+                    run = by_key.pop(fut.key)
+                    try:
+                        rec = _confirmed(fut.result(), run, out)
+                    except Exception as exc:  # KilledWorker, or a task that raised
+                        name = type(exc).__name__
+                        why = ("its worker process died while running it" if name == "KilledWorker"
+                               else "the task raised")
+                        rec = _died_record(run, f"{why} ({name}: {exc})")
+                    del pending[fut.key]
+                    fut.release()  # the scheduler forgets it: a dead worker cannot take it back
+                    new.append(rec)
+                committer.add(new)
+                for rec in new:
+                    failed += rec["status"] != "ok"
+                    if bar:
+                        bar.update(rec["status"] != "ok")
     finally:
+        committer.flush()  # the results in hand are stored even on an interruption
         if bar:
             bar.close()
-        for f in futures:
+        for f in pending.values():
             if not f.done():
                 f.cancel()
         if created:

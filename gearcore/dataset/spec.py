@@ -49,7 +49,7 @@ import hashlib
 import itertools
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -60,9 +60,10 @@ from ..spec import read_toml
 
 #: Folder of the packaged systems.
 SYSTEM_MODELS = Path(__file__).resolve().parents[2] / "system_models"
-TOP_KEYS = {"sweep", "set", "grid", "random", "noise"}
+TOP_KEYS = {"sweep", "set", "grid", "random", "noise", "variability", "transfer", "split"}
 SWEEP_KEYS = {"name", "system", "engine", "duration_s", "sample_rate_Hz", "signals", "signal",
-              "settle_s", "steps_per_sample"}
+              "settle_s", "steps_per_sample", "replicates", "tachometer"}
+SPLITS = ("train", "validation", "test")
 DISTRIBUTIONS = ("uniform", "log_uniform", "choice", "integers")
 
 
@@ -159,21 +160,122 @@ class Noise:
 
     Attributes
     ----------
-    snr_dB : float
-        Signal-to-noise ratio, dB: the noise variance is the signal's variance (over the
+    snr_dB : float or tuple
+        Signal-to-noise ratio(s), dB (several: an axis of the sweep): the noise variance is the signal's variance (over the
         whole record, mean removed) divided by ``10 ** (snr_dB / 10)``.
     seed : int
         Base seed; each run's noise seed is derived from it and the run id (recorded).
     """
 
-    snr_dB: float
+    snr_dB: float | tuple
     seed: int
 
+    @property
+    def levels(self) -> tuple:
+        """The SNRs of the sweep, dB (an axis: every point is run at each)."""
+        return tuple(self.snr_dB) if isinstance(self.snr_dB, (tuple, list)) else (self.snr_dB,)
+
     def __post_init__(self):
-        if not _is_number(self.snr_dB):
-            raise ParameterError("noise.snr_dB", self.snr_dB, "must be a finite number, dB")
+        for v in self.levels:
+            if not _is_number(v):
+                raise ParameterError("noise.snr_dB", self.snr_dB, "must be a finite number, dB, a list of "
+                                     "them or { start, stop, step }")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ParameterError("noise.seed", self.seed, "must be an integer >= 0")
+
+
+@dataclass(frozen=True)
+class Transfer:
+    """The housing's transfer path from the gear centre to the sensor: a few seeded modes.
+
+    The sensor sees the sum of ``modes`` digital resonators (:func:`scipy.signal.iirpeak`,
+    unit gain at the mode's frequency, ``Q = 1 / (2 zeta)``), each scaled by a residue
+    drawn uniformly in [0.5, 1], the frequencies uniform in ``frequency_range_Hz`` and the
+    damping ratios uniform in ``damping_ratio`` (modal superposition of a lightly damped
+    structure; docs/datasets.md).  One draw, from ``seed``, for the whole sweep (one rig).
+
+    Attributes
+    ----------
+    modes : int
+        Number of modes.
+    frequency_range_Hz : tuple
+        (low, high) of the modal frequencies, Hz (below the Nyquist frequency).
+    damping_ratio : tuple
+        (low, high) of the modal damping ratios.
+    seed : int
+        Seed of the draw.
+    """
+
+    modes: int = 3
+    frequency_range_Hz: tuple = (2000.0, 8000.0)
+    damping_ratio: tuple = (0.02, 0.05)
+    seed: int = 0
+
+    def __post_init__(self):
+        if isinstance(self.modes, bool) or not isinstance(self.modes, int) or not 1 <= self.modes <= 20:
+            raise ParameterError("transfer.modes", self.modes, "must be an integer from 1 to 20")
+        for key, (v, lo) in {"frequency_range_Hz": (self.frequency_range_Hz, 0.0),
+                             "damping_ratio": (self.damping_ratio, 0.0)}.items():
+            if len(v) != 2 or not all(_is_number(x) for x in v) or not lo < v[0] <= v[1]:
+                raise ParameterError(f"transfer.{key}", list(v), "must be [low, high] with 0 < low <= high")
+        if self.damping_ratio[1] >= 0.5:
+            raise ParameterError("transfer.damping_ratio", list(self.damping_ratio), "must be below 0.5")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ParameterError("transfer.seed", self.seed, "must be an integer >= 0")
+
+    def draw(self, sample_rate: float) -> dict:
+        """The modes: ``{"frequency_Hz": [...], "damping_ratio": [...], "residue": [...]}``."""
+        if self.frequency_range_Hz[1] >= 0.5 * sample_rate:
+            raise ParameterError("transfer.frequency_range_Hz", list(self.frequency_range_Hz),
+                                 f"must stay below the Nyquist frequency {0.5 * sample_rate:g} Hz")
+        rng = np.random.default_rng(self.seed)
+        f = np.sort(rng.uniform(*self.frequency_range_Hz, self.modes))
+        z = rng.uniform(*self.damping_ratio, self.modes)
+        r = rng.uniform(0.5, 1.0, self.modes)
+        return {"frequency_Hz": [float(x) for x in f], "damping_ratio": [float(x) for x in z],
+                "residue": [float(x) for x in r]}
+
+
+@dataclass(frozen=True)
+class Split:
+    """Train/validation/test fractions, drawn by group so no group is in two splits.
+
+    Attributes
+    ----------
+    fractions : tuple
+        Fractions of the groups in train, validation, test (sum 1).
+    seed : int
+        Seed of the shuffle of the groups.
+    by : tuple
+        Keys whose values form a group (e.g. the operating point); empty: the condition
+        (everything but replicate, noise and variability).
+    """
+
+    fractions: tuple = (0.7, 0.15, 0.15)
+    seed: int = 0
+    by: tuple = ()
+
+    def __post_init__(self):
+        if len(self.fractions) != 3 or not all(_is_number(x) and x >= 0 for x in self.fractions) \
+                or abs(sum(self.fractions) - 1.0) > 1e-9:
+            raise ParameterError("split", dict(zip(SPLITS, self.fractions)),
+                                 "train, validation and test must be numbers >= 0 summing to 1")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ParameterError("split.seed", self.seed, "must be an integer >= 0")
+
+    def assign(self, groups: list) -> dict:
+        """Group -> split name: the distinct groups (in first-seen order) shuffled with the
+        seed, then the first ``round(train n)`` train, the next ``round(validation n)``
+        validation, the rest test."""
+        uniq = list(dict.fromkeys(groups))
+        order = np.random.default_rng(self.seed).permutation(len(uniq))
+        n = len(uniq)
+        n_train = int(round(self.fractions[0] * n))
+        n_val = min(n - n_train, int(round(self.fractions[1] * n)))
+        out = {}
+        for rank, i in enumerate(order):
+            out[uniq[i]] = "train" if rank < n_train else "validation" if rank < n_train + n_val else "test"
+        return out
 
 
 @dataclass(frozen=True)
@@ -208,6 +310,18 @@ class RunSpec:
         Seed of this run's noise.
     steps_per_sample : int or None
         fmi engine: communication steps per sample (None: the engine's default).
+    replicate : int or None
+        Index of the repeated record of one condition (None: the sweep has no replicates).
+    variability : tuple
+        ``(key, value)`` overrides drawn for this run alone (``[variability]``).
+    transfer : dict or None
+        The housing transfer path applied to the kept signals (``[transfer]``).
+    tachometer : bool
+        Store each shaft's integrated angle and once-per-revolution pulse.
+    split : str or None
+        ``train``, ``validation`` or ``test`` (a label, not part of the identity).
+    group : str or None
+        The split group this run belongs to (a label).
     """
 
     system_dir: str
@@ -223,15 +337,51 @@ class RunSpec:
     noise_snr_dB: float | None = None
     noise_seed: int | None = None
     steps_per_sample: int | None = None
+    replicate: int | None = None
+    variability: tuple = ()
+    transfer: dict | None = None
+    tachometer: bool = False
+    split: str | None = field(default=None, compare=False)
+    group: str | None = field(default=None, compare=False)
 
     def identity(self) -> dict:
-        """The parameters hashed into :attr:`run_id` (JSON-serialisable)."""
-        return {"system": Path(self.system_dir).name, "system_sha256": self.system_hash,
-                "scenario": self.scenario, "overrides": [[k, v] for k, v in self.overrides],
-                "engine": self.engine, "duration_s": self.duration, "sample_rate_Hz": self.sample_rate,
-                "signals": list(self.signals), "signal": self.signal, "settle_s": self.settle,
-                "noise_snr_dB": self.noise_snr_dB, "noise_seed": self.noise_seed,
-                "steps_per_sample": self.steps_per_sample}
+        """The parameters hashed into :attr:`run_id` (JSON-serialisable).
+
+        The replicate, variability, transfer path and tachometer keys appear only when
+        used, so the run ids of a sweep without them do not change."""
+        ident = {"system": Path(self.system_dir).name, "system_sha256": self.system_hash,
+                 "scenario": self.scenario, "overrides": [[k, v] for k, v in self.overrides],
+                 "engine": self.engine, "duration_s": self.duration, "sample_rate_Hz": self.sample_rate,
+                 "signals": list(self.signals), "signal": self.signal, "settle_s": self.settle,
+                 "noise_snr_dB": self.noise_snr_dB, "noise_seed": self.noise_seed,
+                 "steps_per_sample": self.steps_per_sample}
+        if self.replicate is not None:
+            ident["replicate"] = self.replicate
+        if self.variability:
+            ident["variability"] = [[k, v] for k, v in self.variability]
+        if self.transfer is not None:
+            ident["transfer"] = self.transfer
+        if self.tachometer:
+            ident["tachometer"] = True
+        return ident
+
+    @property
+    def condition_id(self) -> str:
+        """16 hex digits naming the run's condition: the identity without the replicate,
+        the noise (level and seed), the variability draws and the transfer path.  Runs of
+        one condition share a split, so no condition is in two of them."""
+        ident = self.identity()
+        for k in ("replicate", "noise_snr_dB", "noise_seed", "variability", "transfer"):
+            ident.pop(k, None)
+        text = json.dumps(ident, sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    @property
+    def all_overrides(self) -> tuple:
+        """The overrides with the variability draws applied (a draw replaces the same key)."""
+        over = dict(self.overrides)
+        over.update(dict(self.variability))
+        return tuple(sorted(over.items()))
 
     @property
     def run_id(self) -> str:
@@ -242,7 +392,7 @@ class RunSpec:
     @property
     def set_texts(self) -> list:
         """The overrides as ``KEY=VALUE`` texts for :func:`~gearcore.scenario.run_scenario`."""
-        return [f"{k}={toml_value(v)}" for k, v in self.overrides]
+        return [f"{k}={toml_value(v)}" for k, v in self.all_overrides]
 
     def describe(self) -> str:
         """``scenario = "chipped", fault[0].height_fraction = 0.3`` (for messages)."""
@@ -289,6 +439,18 @@ class SweepSpec:
         The sweep file as read (kept in the manifest).
     path : Path or None
         The sweep file.
+    replicates : int
+        Records per condition, each with its own noise seed and variability draw.
+    tachometer : bool
+        Store each shaft's angle and once-per-revolution pulse.
+    variability : tuple
+        :class:`Distribution` s drawn anew for every run (``[variability.params]``).
+    variability_seed : int
+        Base seed of those draws (each run's from it, its condition and replicate).
+    transfer : Transfer or None
+        Housing transfer path applied to the kept signals.
+    split : Split
+        The train/validation/test split.
     """
 
     name: str
@@ -308,8 +470,18 @@ class SweepSpec:
     steps_per_sample: int | None = None
     text: str = ""
     path: Path | None = field(default=None, compare=False)
+    replicates: int = 1
+    tachometer: bool = True
+    variability: tuple = ()
+    variability_seed: int = 0
+    transfer: Transfer | None = None
+    split: Split = field(default_factory=Split)
 
     def __post_init__(self):
+        if isinstance(self.replicates, bool) or not isinstance(self.replicates, int) or self.replicates < 1:
+            raise ParameterError("sweep.replicates", self.replicates, "must be an integer >= 1")
+        if not isinstance(self.tachometer, bool):
+            raise ParameterError("sweep.tachometer", self.tachometer, "must be true or false")
         if self.engine not in ENGINES:
             raise ParameterError("sweep.engine", self.engine, f"must be one of {', '.join(ENGINES)}")
         if not (_is_number(self.duration) and self.duration > 0):
@@ -358,9 +530,12 @@ class SweepSpec:
         return grid_points or draws
 
     def runs(self) -> list:
-        """The :class:`RunSpec` of every point (duplicates removed, first kept)."""
+        """The :class:`RunSpec` of every point, noise level and replicate (duplicate points
+        removed, first kept), with their split."""
         out, seen = [], set()
         system_hash = self.system_hash
+        levels = self.noise.levels if self.noise is not None else (None,)
+        transfer = self.transfer.draw(self.sample_rate) if self.transfer is not None else None
         for p in self.points():
             p = dict(p)
             scenario = p.pop("scenario", "healthy")
@@ -368,17 +543,34 @@ class SweepSpec:
                 raise ParameterError("scenario", scenario, "must be a scenario name (a string)")
             over = dict(self.fixed)
             over.update(p)
-            run = RunSpec(str(self.system_dir), system_hash, scenario, tuple(sorted(over.items())),
-                          self.engine, float(self.duration), float(self.sample_rate), self.signals,
-                          self.signal, float(self.settle), None if self.noise is None else self.noise.snr_dB,
-                          None, self.steps_per_sample)
-            if self.noise is not None:
-                seed = int(hashlib.sha256(f"{self.noise.seed}:{run.run_id}".encode()).hexdigest()[:8], 16)
-                run = RunSpec(**{**run.__dict__, "noise_seed": seed})
-            if run.run_id not in seen:
-                seen.add(run.run_id)
-                out.append(run)
-        return out
+            for snr in levels:
+                for rep in range(self.replicates):
+                    run = RunSpec(str(self.system_dir), system_hash, scenario, tuple(sorted(over.items())),
+                                  self.engine, float(self.duration), float(self.sample_rate), self.signals,
+                                  self.signal, float(self.settle), snr, None, self.steps_per_sample,
+                                  rep if self.replicates > 1 else None, (), transfer, self.tachometer)
+                    if self.variability:
+                        h = hashlib.sha256(f"{self.variability_seed}:{run.condition_id}:{rep}".encode())
+                        rng = np.random.default_rng(int(h.hexdigest()[:8], 16))
+                        run = replace(run, variability=tuple(sorted((d.key, d.draw(rng))
+                                                                    for d in self.variability)))
+                    if self.noise is not None:
+                        seed = int(hashlib.sha256(f"{self.noise.seed}:{run.run_id}".encode()).hexdigest()[:8], 16)
+                        run = replace(run, noise_seed=seed)
+                    if run.run_id not in seen:
+                        seen.add(run.run_id)
+                        out.append(run)
+        groups = [self.group_of(r) for r in out]
+        split = self.split.assign(groups)
+        return [replace(r, split=split[g], group=g) for r, g in zip(out, groups)]
+
+    def group_of(self, run: RunSpec) -> str:
+        """The split group of a run: its condition id, or the values of ``split.by``."""
+        if not self.split.by:
+            return run.condition_id
+        over = dict(run.overrides)
+        vals = [run.scenario if k == "scenario" else over.get(k) for k in self.split.by]
+        return json.dumps(vals)
 
     def validate(self, runs=None, skip=()) -> list:
         """Build every run's :class:`~gearcore.dynamics.system.System`; return the runs.
@@ -511,14 +703,89 @@ def parse_sweep(data: dict, base_dir=".", text: str = "", path=None) -> SweepSpe
                 raise ParameterError(f"noise.{k}", nz[k], "unknown key; allowed: seed, snr_dB")
         if "snr_dB" not in nz:
             raise ParameterError("noise.snr_dB", None, "missing: the signal-to-noise ratio, dB")
-        noise = Noise(nz["snr_dB"], nz.get("seed", 0))
+        noise = Noise(_snr_levels(nz["snr_dB"]), nz.get("seed", 0))
+    variability, var_seed = _parse_draws(data.get("variability"), "variability")
+    transfer = None
+    if "transfer" in data:
+        tr = data["transfer"]
+        if not isinstance(tr, dict):
+            raise ParameterError("transfer", tr, "must be a table: modes, frequency_range_Hz, damping_ratio, seed")
+        allowed = ("modes", "frequency_range_Hz", "damping_ratio", "seed")
+        for k in tr:
+            if k not in allowed:
+                raise ParameterError(f"transfer.{k}", tr[k], f"unknown key; allowed: {', '.join(allowed)}")
+        transfer = Transfer(**{k: tuple(v) if isinstance(v, list) else v for k, v in tr.items()})
+    split = Split()
+    if "split" in data:
+        sp = data["split"]
+        if not isinstance(sp, dict):
+            raise ParameterError("split", sp, "must be a table: train, validation, test, seed, by")
+        for k in sp:
+            if k not in (*SPLITS, "seed", "by"):
+                raise ParameterError(f"split.{k}", sp[k], "unknown key; allowed: by, seed, test, train, validation")
+        fr = tuple(sp.get(k, d) for k, d in zip(SPLITS, Split().fractions))
+        by = sp.get("by", [])
+        if isinstance(by, str):
+            by = [by]
+        if not isinstance(by, list) or not all(isinstance(k, str) for k in by):
+            raise ParameterError("split.by", by, "must be a list of keys, e.g. [\"system.input_speed_rpm\"]")
+        split = Split(fr, sp.get("seed", 0), tuple(by))
     spec = SweepSpec(
         name=str(sw.get("name", Path(path).stem if path else "sweep")), system_dir=system_dir,
         engine=engine, duration=sw["duration_s"], sample_rate=sample_rate, signals=tuple(signals),
         signal=signal, settle=settle, fixed=fixed_t, grids=tuple(grids), draws=tuple(draws),
         draw_count=rnd.get("count", 0) if rnd else 0, draw_seed=seed, noise=noise,
-        steps_per_sample=sw.get("steps_per_sample"), text=text, path=Path(path) if path else None)
+        steps_per_sample=sw.get("steps_per_sample"), text=text, path=Path(path) if path else None,
+        replicates=sw.get("replicates", 1), tachometer=sw.get("tachometer", True),
+        variability=tuple(variability), variability_seed=var_seed, transfer=transfer, split=split)
     return spec
+
+
+def _snr_levels(v):
+    """``snr_dB``: a number, a list, or ``{ start, stop, step }`` (stop included)."""
+    if isinstance(v, list):
+        if not v:
+            raise ParameterError("noise.snr_dB", v, "must list at least one SNR, dB")
+        return tuple(v)
+    if isinstance(v, dict):
+        if set(v) != {"start", "stop", "step"} or not all(_is_number(x) for x in v.values()) \
+                or not v["step"] > 0 or v["stop"] < v["start"]:
+            raise ParameterError("noise.snr_dB", v, "a range must be { start, stop, step } with step > 0 "
+                                 "and stop >= start, dB")
+        n = int(math.floor((v["stop"] - v["start"]) / v["step"] + 1e-9)) + 1
+        return tuple(float(v["start"] + i * v["step"]) for i in range(n))
+    return v
+
+
+def _parse_draws(table, where: str):
+    """``[variability]``: ``seed`` and ``params`` of per-run draws -> (distributions, seed)."""
+    if table is None:
+        return [], 0
+    if not isinstance(table, dict):
+        raise ParameterError(where, table, "must be a table with seed and params")
+    for k in table:
+        if k not in ("seed", "params"):
+            raise ParameterError(f"{where}.{k}", table[k], "unknown key; allowed: params, seed")
+    params = table.get("params", {})
+    if not isinstance(params, dict) or not params:
+        raise ParameterError(f"{where}.params", params, "must be a table of key = { distribution = ... }")
+    draws = []
+    for k, spec in params.items():
+        _check_key(f"{where}.params", k)
+        if k == "scenario":
+            raise ParameterError(f"{where}.params", k, "the scenario is a condition, not a variability")
+        if not isinstance(spec, dict) or len(spec) != 1:
+            raise ParameterError(f"{where}.params.{k}", spec,
+                                 f"must be one distribution, e.g. {{ uniform = [low, high] }}; "
+                                 f"allowed: {', '.join(DISTRIBUTIONS)}")
+        (kind, vals), = spec.items()
+        if not isinstance(vals, list):
+            raise ParameterError(f"{where}.params.{k}.{kind}", vals, "must be a list")
+        draws.append(Distribution(k, kind, tuple(vals)))
+    seed = table.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ParameterError(f"{where}.seed", seed, "must be an integer >= 0")
+    return draws, seed
 
 
 def _check_signals(system_dir: Path, signals) -> None:

@@ -27,7 +27,9 @@ from __future__ import annotations
 
 import datetime
 import json
+import math
 import os
+import time as _time
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,9 +46,16 @@ SIGNALS = "signals"
 #: time-sliced read.
 ROW_GROUP = 4096
 #: Columns that come first in the runs table, in this order.
-LEAD_COLUMNS = ["run_id", "status", "message", "system", "engine", "scenario", "duration_s",
-                "sample_rate_Hz", "noise_snr_dB", "noise_seed"]
+LEAD_COLUMNS = ["run_id", "status", "message", "split", "split_group", "condition_id", "replicate",
+                "system", "engine", "scenario", "duration_s", "sample_rate_Hz", "noise_snr_dB",
+                "noise_seed"]
+#: Suffix of a record staged by :class:`Committer` (renamed into place once the runs table
+#: holds it).
+STAGED = ".staged"
 _UNITS = ("m_per_s2", "m_per_s", "rad_per_s2", "rad_per_s", "N_per_m", "N_m", "N", "J", "m", "rad")
+#: Unit texts of the signal-name suffixes (for the signal files' metadata).
+UNIT_TEXT = {"m_per_s2": "m/s^2", "m_per_s": "m/s", "rad_per_s2": "rad/s^2", "rad_per_s": "rad/s",
+             "N_per_m": "N/m", "N_m": "N.m", "N": "N", "J": "J", "m": "m", "rad": "rad", "": "1"}
 
 
 def _atomic_write(path: Path, write) -> None:
@@ -114,14 +123,23 @@ def fault_labels(faults: list) -> dict:
     ``fault_count``; ``fault_kind`` (``healthy`` without faults, kinds joined by ``+``),
     ``fault_component``, ``fault_gear``, ``fault_tooth`` of the first fault; and every
     numeric key of every fault as ``fault[i].<key>`` (the severity: ``depth_mm``,
-    ``height_fraction``, ...).
+    ``height_fraction``, ...), the keys the fault table leaves out at their defaults
+    (NaN for a default that depends on the geometry, such as the face width).
     """
     out = {"fault_count": len(faults),
            "fault_kind": "+".join(str(f.get("kind")) for f in faults) if faults else "healthy",
            "fault_component": faults[0].get("component") if faults else None,
            "fault_gear": faults[0].get("gear") if faults else None,
            "fault_tooth": faults[0].get("tooth") if faults else None}
+    from ..fields import REQUIRED
+    from ..stiffness.faults import FAULT_TYPES
+
     for i, f in enumerate(faults):
+        cls = FAULT_TYPES.get(f.get("kind"))
+        for fld in (cls.FIELDS if cls else ()):  # the kind's defaults, in file units
+            if fld.key not in ("gear",) and fld.default is not REQUIRED and not isinstance(fld.default, str):
+                out[f"fault[{i}].{fld.key}"] = (math.nan if fld.default is None
+                                                 else fld.default / fld.scale)
         for k, v in f.items():
             if k not in ("kind", "component", "gear") and not isinstance(v, (dict, list)):
                 out[f"fault[{i}].{k}"] = v
@@ -138,14 +156,58 @@ def signals_path(out, run_id: str) -> Path:
     return Path(out) / SIGNALS / f"{run_id}.parquet"
 
 
-def write_signals(out, run_id: str, time: np.ndarray, signals: dict) -> Path:
-    """Write a run's signals (``time_s`` first) as Parquet, atomically."""
+def describe_signal(name: str) -> str:
+    """A sentence saying what a signal column holds."""
+    if name == "time_s":
+        return "sample time from the start of the run"
+    if name.endswith(".tacho_pulse"):
+        return (f"once-per-revolution tachometer of {name[:-len('.tacho_pulse')]}: 1 at the first "
+                "sample of each revolution, else 0")
+    if name.endswith(".angle_rad"):
+        return f"angle of {name[:-len('.angle_rad')]}, integrated from its speed, 0 at the start"
+    return f"simulated {name} (SI unit in the name)"
+
+
+def signal_metadata(run, kept, extra) -> dict:
+    """Key-value metadata of a run's signal file: run id, sample rate, units, descriptions,
+    and what was added to the kept signals (transfer path, noise)."""
+    chans = {}
+    for name in ["time_s", *kept, *extra]:
+        unit = "s" if name == "time_s" else UNIT_TEXT.get(signal_unit(name), "1")
+        how = []
+        if name in kept and run.transfer is not None and signal_unit(name) == "m_per_s2":
+            how.append("housing transfer path")
+        if name in kept and run.noise_snr_dB is not None:
+            how.append(f"white noise at {run.noise_snr_dB:g} dB SNR, seed {run.noise_seed}")
+        chans[name] = {"unit": unit, "description": describe_signal(name), "added": how}
+    return {"gearcosim.run_id": run.run_id, "gearcosim.condition_id": run.condition_id,
+            "gearcosim.sample_rate_Hz": repr(float(run.sample_rate)),
+            "gearcosim.system": Path(run.system_dir).name, "gearcosim.scenario": run.scenario,
+            "gearcosim.channels": json.dumps(chans)}
+
+
+def read_signal_metadata(path) -> dict:
+    """The ``gearcosim.*`` metadata of a signal file (the channels table decoded)."""
+    import pyarrow.parquet as pq
+
+    meta = pq.read_schema(path).metadata or {}
+    out = {k.decode(): v.decode() for k, v in meta.items() if k.startswith(b"gearcosim.")}
+    if "gearcosim.channels" in out:
+        out["gearcosim.channels"] = json.loads(out["gearcosim.channels"])
+    return out
+
+
+def write_signals(out, run_id: str, time: np.ndarray, signals: dict, metadata: dict | None = None) -> Path:
+    """Write a run's signals (``time_s`` first) as Parquet, atomically, with ``metadata``
+    (:func:`signal_metadata`) in the file's key-value metadata."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     cols = {"time_s": np.asarray(time, dtype=np.float64)}
     cols.update({k: np.asarray(v, dtype=np.float64) for k, v in signals.items()})
     table = pa.table(cols)
+    if metadata:
+        table = table.replace_schema_metadata({k: str(v) for k, v in metadata.items()})
     path = signals_path(out, run_id)
     path.parent.mkdir(parents=True, exist_ok=True)
     _atomic_write(path, lambda p: pq.write_table(table, p, row_group_size=ROW_GROUP,
@@ -239,12 +301,104 @@ def runs_frame(records: list):
     return _arrow_safe(df)
 
 
+def write_table(out, df) -> None:
+    """Write the runs table ``df`` as ``runs.parquet``, atomically."""
+    _atomic_write(Path(out) / RUNS, lambda p: df.to_parquet(p, index=False))
+
+
+class Committer:
+    """The client's writer of records and runs table, kept consistent with each other.
+
+    A batch of records is first staged (``records/.<id>.json.staged``), then the runs
+    table holding them replaces the old one, then the staged files are renamed into place:
+    a kill at any point leaves at most staged files, which :func:`recover` renames (their
+    runs are in the table) or removes (they are not).  Rewriting the table costs time in
+    the number of runs, so a batch waits until four times the last commit's cost has passed
+    (the commits take at most a fifth of the client's time; at most 10 s); :meth:`flush` commits at once.
+
+    Parameters
+    ----------
+    out : path
+        The dataset folder.
+    records : dict
+        Run id -> record of the runs already in the dataset.
+    """
+
+    def __init__(self, out, records: dict):
+        import pandas  # noqa: F401 - imported here, not inside the first commit's cost
+
+        self.out = Path(out)
+        self.records = dict(records)
+        self.buffer = []
+        self.cost = 0.0
+        self.last = -math.inf
+
+    def add(self, records: list) -> None:
+        """Take a batch of records; commit when the last commit is long enough ago."""
+        self.buffer += records
+        if self.buffer and _time.monotonic() - self.last >= min(4.0 * self.cost, 10.0):
+            self.flush()
+
+    def flush(self) -> None:
+        """Commit the records taken so far."""
+        if not self.buffer:
+            return
+        t0 = _time.perf_counter()
+        d = records_dir(self.out)
+        d.mkdir(parents=True, exist_ok=True)
+        staged = []
+        for rec in self.buffer:
+            path = d / f".{rec['run_id']}.json{STAGED}"
+            write_json(path, rec)
+            staged.append((path, d / f"{rec['run_id']}.json"))
+            self.records[rec["run_id"]] = rec
+        write_table(self.out, runs_frame(list(self.records.values())))
+        for a, b in staged:
+            os.replace(a, b)
+        self.buffer = []
+        self.cost = _time.perf_counter() - t0
+        self.last = _time.monotonic()
+
+
+def _staged(out) -> list:
+    d = records_dir(out)
+    return sorted(d.glob(f".*.json{STAGED}")) if d.is_dir() else []
+
+
+def _table_ids(out):
+    import pyarrow.parquet as pq
+
+    path = Path(out) / RUNS
+    try:
+        return set(pq.read_table(path, columns=["run_id"]).column("run_id").to_pylist())
+    except (OSError, KeyError, ValueError):
+        return None
+
+
+def recover(out) -> None:
+    """Finish or undo a commit a killed client left (see :class:`Committer`), and rebuild
+    the runs table when it does not hold exactly the recorded runs."""
+    out = Path(out)
+    if not (out / MANIFEST).is_file():
+        return
+    staged = _staged(out)
+    ids = _table_ids(out) or set()
+    for path in staged:
+        rid = path.name[1:-len(".json" + STAGED)]
+        if rid in ids:
+            os.replace(path, records_dir(out) / f"{rid}.json")
+        else:
+            path.unlink()
+    have = {p.stem for p in records_dir(out).glob("*.json")} if records_dir(out).is_dir() else set()
+    if _table_ids(out) != have:
+        rebuild_runs(out)
+
+
 def rebuild_runs(out):
     """Rebuild ``runs.parquet`` from the records (atomically) and return it as a DataFrame."""
     clean_temporary(out)
     df = runs_frame(read_records(out))
-    path = Path(out) / RUNS
-    _atomic_write(path, lambda p: df.to_parquet(p, index=False))
+    write_table(out, df)
     return df
 
 
@@ -300,11 +454,12 @@ def prepare(out, spec, run_ids: list) -> dict:
     manifest = {
         "format": "gearcosim-sweep-dataset/1",
         "name": spec.name,
-        "sweep_file": str(spec.path) if spec.path else None,
+        # names, not this machine's paths: the dataset is moved and shared
+        "sweep_file": spec.path.name if spec.path else None,
         "sweep_sha256": spec.sweep_hash,
         "sweep": spec.text,
         "system": spec.system_dir.name,
-        "system_dir": str(spec.system_dir),
+        "system_dir": _system_dir_text(spec),
         "system_sha256": spec.system_hash,
         "system_description": system_toml.read_text(encoding="utf-8"),
         "engine": spec.engine,
@@ -323,6 +478,20 @@ def prepare(out, spec, run_ids: list) -> dict:
     }
     write_json(man_path, manifest)
     return manifest
+
+
+def _system_dir_text(spec) -> str:
+    """The system's folder as a packaged name or relative to the sweep file's folder."""
+    from .spec import SYSTEM_MODELS
+
+    if spec.system_dir.parent == SYSTEM_MODELS.resolve():
+        return f"system_models/{spec.system_dir.name}"
+    if spec.path is not None:
+        try:
+            return os.path.relpath(spec.system_dir, Path(spec.path).resolve().parent)
+        except ValueError:
+            pass
+    return spec.system_dir.name
 
 
 @dataclass(frozen=True)
@@ -414,11 +583,13 @@ def open_dataset(path) -> Dataset:
     manifest = json.loads((p / MANIFEST).read_text())
     recs = list(records_dir(p).glob("*.json"))
     ids = {q.stem for q in recs}
+    staged = {q.name[1:-len(".json" + STAGED)]: q for q in _staged(p)}
     runs = None
     table = p / RUNS
     if table.is_file() and all(q.stat().st_mtime <= table.stat().st_mtime for q in recs):
         runs = pd.read_parquet(table)
-        if set(runs["run_id"]) != ids:
+        # a commit cut short after its table: its staged records are in
+        if set(runs["run_id"]) != ids | (set(runs["run_id"]) & set(staged)):
             runs = None
     if runs is None:
         runs = runs_frame(read_records(p))

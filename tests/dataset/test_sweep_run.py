@@ -66,7 +66,8 @@ def test_dataset_matches_direct_runs_bit_for_bit(small):
         direct = run_scenario(run.system_dir, run.scenario, "reference", run.duration, run.set_texts,
                               run.sample_rate)
         sig = ds.signals(run.run_id)
-        assert list(sig.columns) == ["time_s", *SIGNALS]
+        assert list(sig.columns)[:3] == ["time_s", *SIGNALS]
+        assert {"stage2.pinion.angle_rad", "stage2.pinion.tacho_pulse"} <= set(sig.columns)
         np.testing.assert_array_equal(sig["time_s"].to_numpy(), direct.time)
         for s in SIGNALS:  # the same compiled engine on the same input: identical floats
             np.testing.assert_array_equal(sig[s].to_numpy(), direct[s])
