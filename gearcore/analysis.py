@@ -14,7 +14,7 @@ below what sidebands at that floor would give.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -90,6 +90,12 @@ class MeshSignature:
     indicator_floors : dict
         Indicator -> the value below which it is no converged physics (SLF, SER: the value
         sidebands at :data:`NUMERICAL_FLOOR_DB` would give).
+    names : dict
+        ``(k, n)`` -> the names of the line read there: its own first, then every other
+        family (another mesh's line, a harmonic of a faulty shaft) at the same frequency
+        within half a bin; a sideband with no line of its own, or one already reported in
+        another mesh's table, reads 0 and says where its window's peak belongs
+        (:func:`name_lines`).
     """
 
     mesh: str
@@ -102,6 +108,7 @@ class MeshSignature:
     indicators: dict
     resolution_Hz: float = 0.0
     indicator_floors: dict = field(default_factory=dict)
+    names: dict = field(default_factory=dict)
 
     def floor_dB(self, order: int) -> float:
         """Floor of the sidebands of order ``order``, dB re their mesh line (0 for the line)."""
@@ -148,7 +155,8 @@ class MeshSignature:
 
     def as_dict(self) -> dict:
         rows = [{**r.as_dict(), "floor_dB": None if r.order == 0 else self.floor_dB(r.order),
-                 "below_floor": not self.resolved(r.harmonic, r.order)} for r in self.sidebands]
+                 "below_floor": not self.resolved(r.harmonic, r.order),
+                 "names": self.names.get((r.harmonic, r.order), [])} for r in self.sidebands]
         return {"mesh": self.mesh, "mesh_frequency_Hz": self.mesh_frequency_Hz, "shaft": self.shaft,
                 "shaft_frequency_Hz": self.shaft_frequency_Hz, "teeth": self.teeth,
                 "sidebands": rows,
@@ -195,19 +203,101 @@ class SignalSignature:
             lines.append("")
             lines.append(f"mesh {m.mesh}: f_m = {m.mesh_frequency_Hz:.4f} Hz, sidebands at +/- k x "
                          f"{m.shaft} shaft {m.shaft_frequency_Hz:.4f} Hz")
-            lines.append(f"{'k':>3} {'n':>4} {'nominal_Hz':>12} {'found_Hz':>12} {'amplitude':>12} {'dB_re_k':>8}")
+            lines.append(f"{'k':>3} {'n':>4} {'nominal_Hz':>12} {'found_Hz':>12} {'amplitude':>12} {'dB_re_k':>8}"
+                         "  (also / instead)")
             for r in m.sidebands:
                 if m.resolved(r.harmonic, r.order):
                     lvl = "n/a" if r.level_dB is None else f"{r.level_dB:8.2f}"
                     amp = f"{r.amplitude:>12.4g}"
                 else:  # below the floor: no converged line (docs/architecture.md)
                     lvl, amp = f"< {m.floor_dB(r.order):.0f}", f"{'-':>12}"
+                names = m.names.get((r.harmonic, r.order), [])
+                also = f"  {'; '.join(names[1:])}" if len(names) > 1 else ""
                 lines.append(f"{r.harmonic:>3d} {r.order:>+4d} {r.nominal_Hz:>12.3f} "
-                             f"{r.frequency_Hz:>12.3f} {amp} {lvl:>8}")
+                             f"{r.frequency_Hz:>12.3f} {amp} {lvl:>8}{also}")
             lines.append("shaft harmonics: " + ", ".join(f"{f:.3f} Hz: {a:.4g}" for f, a in m.shaft_harmonics))
             lines.append("indicators (TSA on the " + m.shaft + " shaft): " + ", ".join(
                 f"{k} {m.indicator_text(k)}" for k in m.indicators))
         return "\n".join(lines)
+
+
+def line_name(mesh: str, shaft: str, harmonic: int, order: int) -> str:
+    """``stage1 GMF1 - 2 x pinion shaft`` (``stage1 GMF1`` for the mesh line itself)."""
+    if order == 0:
+        return f"{mesh} GMF{harmonic}"
+    return f"{mesh} GMF{harmonic} {'+' if order > 0 else '-'} {abs(order)} x {shaft} shaft"
+
+
+def name_lines(sigs: list, meshes: dict, resolution_Hz: float, fs: float) -> list:
+    """Read each sideband only at its own frequency and name every line by all its families.
+
+    A sideband's search window (one bin either side) may hold the flank of a stronger line
+    next to it: the window's peak, refined, is then more than half a bin from the sideband's
+    nominal frequency, and the sideband reads 0 (below its floor) with the name of the line
+    the peak belongs to.  A line read at its own frequency gets, after its own name, the
+    names of every other family within half a bin of it: the other meshes' lines and the
+    harmonics of the faulty shafts (a local fault modulates every harmonic of its shaft).
+    A sideband already read in an earlier mesh's table, or that is another mesh's carrier,
+    is reported there only (it reads 0 here, naming where it is).
+    """
+    if not resolution_Hz > 0:
+        return sigs
+    half = 0.5 * resolution_Hz
+    nyq = 0.5 * fs
+    combs = {}  # faulty shafts: frequency -> name
+    for mname, mk in meshes.items():
+        sh = faulty_shaft(mk)
+        if sh:
+            combs.setdefault(round(mk["pinion_shaft_Hz" if sh == "pinion" else "gear_shaft_Hz"], 9),
+                             f"{mname} {sh} shaft")
+    lines = []  # (frequency, name, mesh index, (k, n))
+    for i, m in enumerate(sigs):
+        for r in m.sidebands:
+            lines.append((r.nominal_Hz, line_name(m.mesh, m.shaft, r.harmonic, r.order), i,
+                          (r.harmonic, r.order)))
+
+    def families(f: float, own_mesh: int, own_shaft_Hz: float) -> list:
+        out = [nm for fl, nm, i, _ in lines if i != own_mesh and abs(fl - f) <= half]
+        for fsh, nm in combs.items():
+            if abs(fsh - own_shaft_Hz) <= 1e-9 * fsh:
+                continue  # the mesh's own shaft: every sideband is one of its harmonics
+            h = int(round(f / fsh))
+            if h >= 1 and h * fsh <= nyq and abs(h * fsh - f) <= half:
+                out.append(f"{h} x {nm}")
+        return out
+
+    claimed = {}  # frequency bin of a sideband or carrier read -> its name
+    for i, m in enumerate(sigs):
+        for r in m.sidebands:
+            if r.order == 0:
+                claimed.setdefault(int(round(r.frequency_Hz / resolution_Hz)),
+                                   line_name(m.mesh, m.shaft, r.harmonic, 0))
+    out = []
+    for i, m in enumerate(sigs):
+        rows, names = [], {}
+        for r in m.sidebands:
+            own = line_name(m.mesh, m.shaft, r.harmonic, r.order)
+            if r.order == 0:
+                names[(r.harmonic, 0)] = [own] + families(r.frequency_Hz, i, m.shaft_frequency_Hz)
+                rows.append(r)
+                continue
+            if abs(r.frequency_Hz - r.nominal_Hz) > half:
+                other = families(r.frequency_Hz, i, m.shaft_frequency_Hz)
+                names[(r.harmonic, r.order)] = [own] + [
+                    f"no line of its own: the peak at {r.frequency_Hz:.3f} Hz is "
+                    f"{' = '.join(other) if other else 'another line'}"]
+                rows.append(replace(r, amplitude=0.0, level_dB=None))
+                continue
+            key = int(round(r.frequency_Hz / resolution_Hz))
+            first = claimed.setdefault(key, own)
+            if first != own:
+                names[(r.harmonic, r.order)] = [own, f"reported as {first}"]
+                rows.append(replace(r, amplitude=0.0, level_dB=None))
+                continue
+            names[(r.harmonic, r.order)] = [own] + families(r.frequency_Hz, i, m.shaft_frequency_Hz)
+            rows.append(r)
+        out.append(replace(m, sidebands=rows, names=names))
+    return out
 
 
 def signature(x, fs: float, meshes: dict, signal: str = "signal", harmonics: int = 3,
@@ -259,6 +349,7 @@ def signature(x, fs: float, meshes: dict, signal: str = "signal", harmonics: int
                 floors = {"slf": 2.0 * ratio * float(a[teeth]) / sigma, "ser": 2.0 * _SER_ORDERS * ratio}
         out.append(MeshSignature(name, fm, shaft, fr, teeth, rows, [(float(f), float(a)) for f, a in sh],
                                  {k: float(v) for k, v in ind.items()}, float(spec.resolution_Hz), floors))
+    out = name_lines(out, meshes, float(spec.resolution_Hz), fs)
     return SignalSignature(signal, fs, x.size / fs, float(np.sqrt(np.mean((x - x.mean()) ** 2))), out)
 
 
