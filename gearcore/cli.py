@@ -175,6 +175,8 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--workers", type=_positive_int, metavar="N",
                    help="worker processes of the local cluster (default: the cores)")
     w.add_argument("--no-progress", action="store_true", help="no progress bar")
+    w.add_argument("--mat", metavar="FILE.mat", help="also write the dataset as one MATLAB file "
+                                                     "(runs table, signals, card)")
     w.set_defaults(func=_cmd_sweep)
     return parser
 
@@ -429,6 +431,10 @@ def _cmd_sweep(args) -> int:
     res = run_sweep(spec, args.out, args.scheduler, args.workers, progress=not args.no_progress)
     print(f"{spec.name}: {res.total} runs, {res.skipped} already done, {res.computed} computed "
           f"({res.failed} failed) in {res.wall_time_s:.1f} s; dataset {res.path}")
+    if args.mat:
+        from .dataset import export_mat
+
+        print(f"MATLAB file {export_mat(res.path, args.mat)}")
     if res.failed:
         print(f"gearcosim: error: {res.failed} run(s) failed; their status and message are in "
               f"{res.path}/runs.parquet, and a rerun retries them", file=sys.stderr)

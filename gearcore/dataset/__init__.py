@@ -7,7 +7,7 @@
 
 from .run import SweepSummary, execute_run, run_sweep
 from .spec import RunSpec, SweepSpec, load_sweep, parse_sweep
-from .store import Dataset, open_dataset
+from .store import Dataset, export_mat, open_dataset
 
-__all__ = ["Dataset", "RunSpec", "SweepSpec", "SweepSummary", "execute_run", "load_sweep",
+__all__ = ["Dataset", "export_mat", "RunSpec", "SweepSpec", "SweepSummary", "execute_run", "load_sweep",
            "open_dataset", "parse_sweep", "run_sweep"]

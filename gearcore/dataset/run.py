@@ -545,5 +545,6 @@ def _run_sweep(spec, out, scheduler, workers, progress, fmu_dir, task, allowed_f
         for s, h in old_handlers.items():
             _signal.signal(s, h)
         table = store.rebuild_runs(out)
+        store.write_card(out)
     return SweepSummary(out, len(runs), len(runs) - len(todo), len(todo), failed,
                         time.perf_counter() - t0, table)
