@@ -59,7 +59,7 @@ def check_run_size(duration: float, sample_rate: float) -> int:
 def run_scenario(system_dir, scenario: str = "healthy", engine: str = "reference",
                  duration: float | None = None, overrides=(), sample_rate: float | None = None,
                  progress=None, fmu_dir=None, steps_per_sample: int | None = None,
-                 fmu_files: dict | None = None, sink=None) -> SimulationResult:
+                 fmu_files: dict | None = None, sink=None, system=None) -> SimulationResult:
     """Simulate one scenario of a system description.
 
     Parameters
@@ -89,6 +89,9 @@ def run_scenario(system_dir, scenario: str = "healthy", engine: str = "reference
     sink : callable, optional
         Streaming: each chunk of samples is passed to it as computed, and the result returned
         holds no samples (see :meth:`gearcore.dynamics.reference.ReferenceModel.simulate`).
+    system : System, optional
+        The scenario's system with these overrides, already built (``desc.build``): its
+        stiffness tables, once computed, are not computed again.
 
     Examples
     --------
@@ -103,7 +106,7 @@ def run_scenario(system_dir, scenario: str = "healthy", engine: str = "reference
         raise ParameterError("--engine", engine, f"must be one of {', '.join(ENGINES)}")
     desc = load_description(resolve(system_dir))
     defaults = desc.defaults
-    system = desc.build(scenario, overrides)
+    system = desc.build(scenario, overrides) if system is None else system
     duration = defaults["duration"] if duration is None else duration
     fs = defaults["sample_rate"] if sample_rate is None else sample_rate
     check_run_size(duration, fs)

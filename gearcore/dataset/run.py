@@ -120,14 +120,16 @@ def _worker_name() -> str:
         return f"pid {os.getpid()}"
 
 
-def simulate(run: RunSpec, fmu_dir=None):
-    """Simulate a run as ``gearcosim run`` would (no noise, all signals)."""
+def simulate(run: RunSpec, fmu_dir=None, system=None):
+    """Simulate a run as ``gearcosim run`` would (no noise, all signals); ``system``: the
+    run's system already built (its stiffness tables are then reused)."""
     from ..scenario import run_scenario
 
     if run.engine == "fmi" and fmu_dir is not None:
         _locked_build(fmu_dir)
     return run_scenario(run.system_dir, run.scenario, run.engine, run.duration, run.set_texts,
-                        run.sample_rate, fmu_dir=fmu_dir, steps_per_sample=run.steps_per_sample)
+                        run.sample_rate, fmu_dir=fmu_dir, steps_per_sample=run.steps_per_sample,
+                        system=system)
 
 
 def execute_run(run: RunSpec, out, fmu_dir=None) -> dict:
@@ -171,7 +173,7 @@ def execute_run(run: RunSpec, out, fmu_dir=None) -> dict:
             system = desc.build(run.scenario, run.set_texts)
             rec["labels"].update(channels.stiffness_severity(system, run.system_dir, run.system_hash,
                                                              run.scenario, run.set_texts))
-            result = simulate(run, fmu_dir)
+            result = simulate(run, fmu_dir, system)  # the tables the severity computed
             missing = [s for s in run.signals if s not in result.signals]
             if missing:
                 raise KeyError(f"the run has no signal {missing[0]!r}")

@@ -36,6 +36,14 @@ scenarios) and/or seeded random draws, optionally with measurement noise::
     snr_dB = 20.0
     seed = 7
 
+``[sweep] replicates = N`` gives N records of every condition; ``noise.snr_dB`` may be a
+list or ``{ start, stop, step }`` (an axis); ``[variability]`` (``seed``, ``params`` as in
+``[random]``) draws keys anew for every record; ``[transfer]`` (``modes``,
+``frequency_range_Hz``, ``damping_ratio``, ``seed``) puts a housing transfer path before the
+sensor; ``[split]`` (``train``, ``validation``, ``test``, ``seed``, ``by``) sets the split
+drawn by group; ``tachometer = false`` leaves out the shaft angle and pulse channels
+(docs/datasets.md).
+
 A grid given as a table (``[grid]``) is one grid.  Without a grid the random draws are the
 runs; with both, every grid point is run with every draw (the same draws for every grid
 point, so points compare at equal random parameters).  ``scenario`` defaults to

@@ -468,7 +468,15 @@ def prepare(out, spec, run_ids: list) -> dict:
         "signals": list(spec.signals),
         "analysed_signal": spec.signal,
         "settle_s": spec.settle,
-        "noise": None if spec.noise is None else {"snr_dB": spec.noise.snr_dB, "seed": spec.noise.seed},
+        "noise": None if spec.noise is None else {"snr_dB": list(spec.noise.levels), "seed": spec.noise.seed},
+        "replicates": spec.replicates,
+        "tachometer": spec.tachometer,
+        "variability": {"seed": spec.variability_seed,
+                        "params": {d.key: {d.kind: list(d.values)} for d in spec.variability}},
+        "transfer": None if spec.transfer is None else {
+            "model": spec.transfer.__dict__, "modes": spec.transfer.draw(spec.sample_rate)},
+        "split": {"fractions": dict(zip(("train", "validation", "test"), spec.split.fractions)),
+                  "seed": spec.split.seed, "by": list(spec.split.by) or "condition_id"},
         "run_ids": list(run_ids),
         "versions": package_versions(),
         "created": old.get("created", now) if old else now,
@@ -619,6 +627,8 @@ def card(out) -> dict:
         "duration_s": m["duration_s"], "sample_rate_Hz": m["sample_rate_Hz"],
         "signals": {s: UNIT_TEXT.get(signal_unit(s), "1") for s in m["signals"]},
         "analysed_signal": m["analysed_signal"], "noise": m["noise"],
+        "replicates": m.get("replicates"), "variability": m.get("variability"),
+        "transfer": m.get("transfer"), "split": m.get("split"),
         "labels": {"fault_kind": count("fault_kind"), "scenario": count("scenario")},
         "splits": count("split"), "conditions": int(ok["condition_id"].nunique()) if "condition_id" in ok else None,
         "columns": [str(c) for c in runs.columns],
@@ -640,8 +650,11 @@ def write_card(out) -> dict:
              "manifest.json with the system description).", "",
              "## Labels", "", "| fault_kind | runs |", "| --- | --- |",
              *[f"| {k} | {v} |" for k, v in c["labels"]["fault_kind"].items()], "",
-             f"Splits (drawn by condition group, no condition in two): "
+             f"Splits (column `split`, drawn by group: {json.dumps((c['split'] or {}).get('by'))}, "
+             f"seed {(c['split'] or {}).get('seed')}; no group in two splits): "
              + ", ".join(f"{k} {v}" for k, v in c["splits"].items()) + ".", "",
+             f"Replicates per condition: {c['replicates']} (column `replicate`; `condition_id` "
+             "names the condition).", "",
              "Severity common to every fault kind: `severity.mean_stiffness_drop` and "
              "`severity.min_stiffness_drop` (drop of the mean and minimum mesh stiffness).", "",
              "## Signals and units", "", "| signal | unit |", "| --- | --- |",
@@ -649,7 +662,9 @@ def write_card(out) -> dict:
              "", "Every run's signal file also holds `<shaft>.angle_rad` and `<shaft>.tacho_pulse` "
              "(once per revolution) when the sweep keeps the tachometer; its Parquet metadata names "
              "the run id, the sample rate and each channel's unit and description.", "",
-             f"Noise: {c['noise']}.", "",
+             f"Noise (white, per record seed in `noise_seed`): {json.dumps(c['noise'])}.  "
+             f"Variability drawn per record: {json.dumps(c['variability'])}.  Housing transfer path: "
+             f"{json.dumps(c['transfer'])}.", "",
              "## Layout and loading", "", "```",
              *[f"{k}: {v}" for k, v in c["layout"].items()], "```", "", "```python", *c["load"], "```", "",
              "## Licence", "", c["licence"], ""]

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from gearcore.dataset import load_sweep, open_dataset, run_sweep
+from gearcore.dataset import load_sweep, open_dataset
 from gearcore.errors import ParameterError
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -31,7 +31,7 @@ signals = ["stage2.pinion.y_acceleration_m_per_s2"]
 
 # The client: a sweep whose task logs each computation's start and end (with its process)
 # and holds one victim run 60 s on its first attempt, so the test can kill that worker
-# while it computes; every run holds 0.4 s so the client can be killed mid-sweep.
+# while it computes; every run holds 0.25 s so the client can be killed mid-sweep.
 CLIENT = """
 import os, sys, time
 from gearcore.dataset import execute_run, load_sweep, run_sweep
@@ -45,7 +45,7 @@ def task(run, out, fmu_dir):
     if run.run_id == victim and first:
         time.sleep(60)
     rec = execute_run(run, out, fmu_dir)
-    time.sleep(0.4)
+    time.sleep(0.25)
     with open(log, "a") as f:
         f.write(f"{phase} end {run.run_id} {os.getpid()}\\n")
     return rec
@@ -155,22 +155,21 @@ def test_worker_and_client_killed_then_resumed(tmp_path, cluster):
     man = (out / "manifest.json").read_text()
     assert str(tmp_path) not in man and "/work" not in man  # no machine path
 
-    # an uninterrupted sweep of the same file, on the same cluster: the same floats
-    ref = tmp_path / "ref"
+    # each run as an uninterrupted sweep computes it (its task, in this process): the same
+    # floats in the signals and the same record
+    import pyarrow.parquet as pq
     from distributed import Client
 
-    with Client(address) as c:
-        s = run_sweep(spec, ref, client=c, progress=False)
-        assert (s.computed, s.failed) == (RUNS, 0)
-        with pytest.raises(ParameterError, match="a Dask worker cannot write there"):
-            from gearcore.dataset.run import check_workers_reach
-            check_workers_reach(c, tmp_path / "no such folder")
-    import pyarrow.parquet as pq
+    from gearcore.dataset import execute_run
+    from gearcore.dataset.run import check_workers_reach
 
-    for i in ids:
-        assert pq.read_table(out / "signals" / f"{i}.parquet").equals(
-            pq.read_table(ref / "signals" / f"{i}.parquet")), i
-    timing = ["wall_time_s", "run_time_s", "worker", "finished_at"]
-    got = ds.runs.drop(columns=timing).sort_values("run_id").reset_index(drop=True)
-    want = open_dataset(ref).runs.drop(columns=timing).sort_values("run_id").reset_index(drop=True)
-    assert got.equals(want)
+    ref = tmp_path / "ref"
+    for run in spec.runs():
+        rec = execute_run(run, ref)
+        assert pq.read_table(out / "signals" / f"{run.run_id}.parquet").equals(
+            pq.read_table(ref / "signals" / f"{run.run_id}.parquet"), check_metadata=True), run.run_id
+        got = ds.record(run.run_id)
+        for k in ("status", "params", "labels", "signature", "identity"):
+            assert got[k] == json.loads(json.dumps(rec[k])), (run.run_id, k)
+    with Client(address) as c, pytest.raises(ParameterError, match="a Dask worker cannot write there"):
+        check_workers_reach(c, tmp_path / "no such folder")
