@@ -1,5 +1,5 @@
 """The geometry's ranges, the [system] and [stiffness] keys and the number checks come from
-their declarations (gearcore.fields.Field); a bad value is refused in one line
+their declarations (gearcore.base.fields.Field); a bad value is refused in one line
 "key = value: must ...", with the declared text."""
 
 import dataclasses
@@ -10,11 +10,11 @@ from pathlib import Path
 import pytest
 
 from gearcore.dynamics.description import SYSTEM_FIELDS, SYSTEM_KEYS, load_description
-from gearcore.errors import ParameterError
-from gearcore.fields import check_number
+from gearcore.base.errors import ParameterError
+from gearcore.base.fields import check_number
 from gearcore.geometry import BevelPair, CylindricalPair, Gear
 from gearcore.geometry import declarations as G
-from gearcore.spec import STIFFNESS_KEYS, parse_spec
+from gearcore.stiffness.spec import STIFFNESS_KEYS, parse_spec
 from gearcore.stiffness.model_fields import PAIR_FIELDS, POINTS_PER_MESH, STIFFNESS_FIELDS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -104,7 +104,7 @@ def test_points_per_mesh_has_one_default():
     import inspect
 
     from gearcore.dynamics.components import GearStage
-    from gearcore.spec import StiffnessSpec
+    from gearcore.stiffness.spec import StiffnessSpec
     from gearcore.stiffness.fem.model import FemStiffnessModel
     from gearcore.stiffness.mesh import MeshStiffnessModel
 
@@ -159,7 +159,7 @@ def test_check_number_is_the_fields_check():
 
 
 def test_one_number_check_helper():
-    """The hand-written number checks are gone; every module checks through gearcore.fields."""
+    """The hand-written number checks are gone; every module checks through gearcore.base.fields."""
     gone = {"errors.py": "def require_finite_positive", "spec.py": "def _number(",
             "dynamics/description.py": "def _num(", "signals/spectra.py": "must be a positive finite"}
     for path, text in gone.items():

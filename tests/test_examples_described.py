@@ -1,6 +1,6 @@
 """What a reader is told about each example is what the example file holds: its one-line
 description lives in the file (``[meta] description``), quotes only numbers the file gives,
-and the README table (where there is one) and docs/examples.md repeat it unchanged."""
+and the tables of the README and docs/ (docs/usage.md has one) and docs/examples.md repeat it unchanged."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from gearcore import example_docs
-from gearcore.spec import load_spec, read_toml
+from gearcore.app import example_docs
+from gearcore.stiffness.spec import load_spec, read_toml
 
 ROOT = Path(__file__).resolve().parents[1]
 FILES = example_docs.example_files()
@@ -57,20 +57,25 @@ def test_description_is_in_the_file_and_true_to_its_values(path):
 
 def test_docs_examples_page_is_up_to_date():
     assert example_docs.DOC.read_text(encoding="utf-8") == example_docs.render(), \
-        "docs/examples.md is out of date: run python -m gearcore.example_docs"
+        "docs/examples.md is out of date: run python -m gearcore.app.example_docs"
 
 
-def test_readme_table_repeats_the_files_descriptions():
-    """A README row of an example (if the README keeps the table) is its file's description."""
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    rows = {m.group(1): (m.group(2).strip(), m.group(3).strip())
-            for m in re.finditer(r"^\| `(\w+\.toml)` \|([^|]*)\|([^|]*)\|\s*$", readme, re.M)}
-    for path in FILES:
-        if path.name not in rows:
-            continue
-        pair, fault = rows[path.name]
-        expected_pair, _, expected_fault = example_docs.description(path).partition("; ")
-        assert (pair, fault) == (expected_pair, expected_fault or "—"), path.name
+def test_readme_and_docs_tables_repeat_the_files_descriptions():
+    """Every table row of an example in the README or a docs page is its file's description;
+    the usage manual keeps the table, so the check is never vacuous."""
+    seen = {}
+    for page in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        text = page.read_text(encoding="utf-8")
+        rows = {m.group(1): (m.group(2).strip(), m.group(3).strip())
+                for m in re.finditer(r"^\| `(\w+\.toml)` \|([^|]*)\|([^|]*)\|\s*$", text, re.M)}
+        seen[page.name] = rows
+        for path in FILES:
+            if path.name not in rows:
+                continue
+            pair, fault = rows[path.name]
+            expected_pair, _, expected_fault = example_docs.description(path).partition("; ")
+            assert (pair, fault) == (expected_pair, expected_fault or "—"), (page.name, path.name)
+    assert {p.name for p in FILES} <= set(seen["usage.md"]), "docs/usage.md lost its examples table"
 
 
 def test_a_wrong_number_is_caught():

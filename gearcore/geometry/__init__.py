@@ -5,7 +5,7 @@ The names are imported on first use (PEP 562), so that ``gearcore.geometry.decla
 other declaration modules do.
 """
 
-from ..lazy import lazy_exports
+from ..base.lazy import lazy_exports
 
 _WHERE = {"BevelPair": "bevel", "CylindricalPair": "cylindrical", "Gear": "cylindrical",
           "inv": "involute", "inv_inverse": "involute"}

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 
-from ..fields import Field
+from ..base.fields import Field
 
 DEG = math.pi / 180.0
 

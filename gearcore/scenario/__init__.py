@@ -59,7 +59,7 @@ def check_run_size(duration: float, sample_rate: float) -> int:
 def run_scenario(system_dir, scenario: str = "healthy", engine: str = "reference",
                  duration: float | None = None, overrides=(), sample_rate: float | None = None,
                  progress=None, fmu_dir=None, steps_per_sample: int | None = None,
-                 fmu_files: dict | None = None, sink=None) -> SimulationResult:
+                 fmu_files: dict | None = None, sink=None, system=None) -> SimulationResult:
     """Simulate one scenario of a system description.
 
     Parameters
@@ -91,6 +91,9 @@ def run_scenario(system_dir, scenario: str = "healthy", engine: str = "reference
         holds no samples (see :meth:`gearcore.dynamics.reference.ReferenceModel.simulate`).
         A sink with a ``prepare(names)`` method gets the result's columns before the run
         starts (and before any FMU is built), to refuse an output its disk cannot hold.
+    system : System, optional
+        The scenario's system with these overrides, already built (``desc.build``): its
+        stiffness tables, once computed, are not computed again.
 
     Examples
     --------
@@ -104,8 +107,8 @@ def run_scenario(system_dir, scenario: str = "healthy", engine: str = "reference
     if engine not in ENGINES:
         raise ParameterError("--engine", engine, f"must be one of {', '.join(ENGINES)}")
     desc = load_description(resolve(system_dir))
-    system = desc.build(scenario, overrides)
     defaults = desc.defaults_for(scenario, overrides)
+    system = desc.build(scenario, overrides) if system is None else system
     duration = defaults["duration"] if duration is None else duration
     fs = defaults["sample_rate"] if sample_rate is None else sample_rate
     check_run_size(duration, fs)

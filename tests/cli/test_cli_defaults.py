@@ -9,11 +9,11 @@ from pathlib import Path
 import pytest
 
 import gearcore.scenario
-from gearcore.analysis import default_settle
-from gearcore.cli import main
+from gearcore.signals.analysis import default_settle
+from gearcore.app.cli import main
 from gearcore.dynamics.description import load_description
 from gearcore.dynamics.result import SimulationResult
-from gearcore.report import ReportData
+from gearcore.app.report import ReportData
 
 TWO_STAGE = Path(__file__).resolve().parents[2] / "system_models" / "two_stage_spur"
 #: system.settle_s of two_stage_spur (its system.toml).

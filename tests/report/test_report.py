@@ -127,7 +127,7 @@ def test_figure_labels_do_not_overlap(view, key):
     import matplotlib.pyplot as plt
 
     from gearcore import plotting
-    from gearcore.report import FIGURES as REPORT_FIGURES
+    from gearcore.app.report import FIGURES as REPORT_FIGURES
 
     fn = dict((k, f) for k, f, _ in REPORT_FIGURES)[key]
     fig = getattr(plotting, fn)(view)
@@ -145,7 +145,7 @@ def test_envelope_labels_every_shown_shaft_harmonic(view):
 
     import matplotlib.pyplot as plt
 
-    from gearcore.plotting import envelope_figure
+    from gearcore.app.plotting import envelope_figure
 
     fig = envelope_figure(view)
     try:
