@@ -11,9 +11,11 @@ nav:
   - Mesh stiffness: stiffness.md
   - Gearbox dynamics: dynamics.md
   - Diagnostic report: report.md
+  - Fault datasets: datasets.md
   - FMUs: fmus.md
   - Library use: library.md
   - Parameters: parameters.md
+  - Examples: examples.md
   - Validation: validation.md
   - Architecture: architecture.md
   - API reference: api.md

@@ -160,7 +160,7 @@ def test_check_number_is_the_fields_check():
 
 def test_one_number_check_helper():
     """The hand-written number checks are gone; every module checks through gearcore.base.fields."""
-    gone = {"errors.py": "def require_finite_positive", "spec.py": "def _number(",
+    gone = {"base/errors.py": "def require_finite_positive", "stiffness/spec.py": "def _number(",
             "dynamics/description.py": "def _num(", "signals/spectra.py": "must be a positive finite"}
     for path, text in gone.items():
         assert text not in (ROOT / "gearcore" / path).read_text(encoding="utf-8"), path
