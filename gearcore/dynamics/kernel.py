@@ -487,3 +487,109 @@ def steady_state(sos, x0) -> np.ndarray:
         z[:, q, 0] = b1 * x - a1 * y + z[:, q, 1]
         x = y
     return z
+
+
+#: What :func:`port_step` writes into an output slot (``out_map`` column 1).
+OUT_Q, OUT_V, OUT_ACC, OUT_COUPLING, OUT_SENSOR_Y, OUT_SENSOR_ACC, OUT_SENSOR_MESH, OUT_SENSOR_SRC, OUT_TIME = range(9)
+PORT_OK, PORT_CHANGED, PORT_DIVERGED, PORT_NONFINITE = range(4)
+
+
+@nb.njit(**_JIT)
+def port_step(values, in_map, out_map, cache_k, cache_c, law_sources, filtered, y, time, step, h, sub,
+              n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_anchor,
+              m_idx, m_coef, m_ang, m_n, m_tab, m_arm1, m_arm2, m_period, m_damp_mode, m_damp, m_b,
+              m_te, m_fric, m_rotp, m_rotg,
+              s_dof, s_code, s_par, s_cw, s_ct, s_sign, s_state, f_sos, f_z,
+              out_y, out_acc, out_mesh, out_src, raw_y, raw_acc, raw_mesh, raw_src, y0, fz0):
+    """One communication step of a co-simulated body, from its inputs to its outputs, in one
+    call: the FMU's step without Python (gearcore/fmi/slaves/fmu_base.py, "fast step").
+
+    ``values`` holds the FMU's Real values by value reference; ``in_map`` per port DOF the
+    value references of (force, stiffness, damping, phi_far, w_far, a_far, t_far) (-1: none,
+    a translation's anchor is fixed); ``out_map`` rows (value reference, what, index).  The
+    couplings are written as ``gearcore.fmi`` ``read_ports`` writes them, the step is
+    :meth:`gearcore.dynamics.coupled.CoupledModel.advance_ports` with ``sub`` sub-steps
+    ``h``, and the outputs are those of the slaves' ``update_outputs`` at ``time + step``.
+    Returns PORT_CHANGED, leaving everything as it was, when a stiffness or damping differs
+    from ``cache_k``/``cache_c`` (the sub-step count may change: the caller's Python path
+    decides); PORT_DIVERGED with the state put back (y, filter states; the couplings and
+    recordings as the Python path leaves them); PORT_NONFINITE when an output is not finite
+    (the state advanced, the outputs written); PORT_OK.
+    """
+    ports = in_map.shape[0]
+    for i in range(ports):
+        if values[in_map[i, 1]] != cache_k[i] or values[in_map[i, 2]] != cache_c[i]:
+            return PORT_CHANGED
+    for i in range(ports):
+        k = values[in_map[i, 1]]
+        c = values[in_map[i, 2]]
+        spr_k[i] = k
+        spr_c[i] = c
+        if k != 0.0 or c != 0.0:
+            s_par[law_sources + i, 0] = 0.0
+            if in_map[i, 3] >= 0:
+                spr_anchor[i, 0] = values[in_map[i, 6]]
+                spr_anchor[i, 1] = values[in_map[i, 3]]
+                spr_anchor[i, 2] = values[in_map[i, 4]]
+                spr_anchor[i, 3] = values[in_map[i, 5]]
+            else:
+                for j in range(4):
+                    spr_anchor[i, j] = 0.0
+        else:
+            s_par[law_sources + i, 0] = values[in_map[i, 0]]
+            for j in range(4):
+                spr_anchor[i, j] = 0.0
+    for i in range(y.shape[0]):
+        y0[i] = y[i]
+    for i in range(f_z.shape[0]):
+        for j in range(f_z.shape[1]):
+            for q in range(2):
+                fz0[i, j, q] = f_z[i, j, q]
+    _, status = integrate(y, time, h, sub, 1, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_anchor,
+                          m_idx, m_coef, m_ang, m_n, m_tab, m_arm1, m_arm2, m_period, m_damp_mode, m_damp,
+                          m_b, m_te, m_fric, m_rotp, m_rotg, s_dof, s_code, s_par, s_cw, s_ct, s_sign,
+                          s_state, f_sos, f_z, out_y, out_acc, out_mesh, out_src, raw_y, raw_acc, raw_mesh,
+                          raw_src, 1e-3)
+    if status == STATUS_DIVERGED:
+        for i in range(y.shape[0]):
+            y[i] = y0[i]
+        for i in range(f_z.shape[0]):
+            for j in range(f_z.shape[1]):
+                for q in range(2):
+                    f_z[i, j, q] = fz0[i, j, q]
+        return PORT_DIVERGED
+    if not filtered:  # the sensor off: the measured outputs are the raw ones
+        out_y[0, :] = raw_y[0, :]
+        out_acc[0, :] = raw_acc[0, :]
+        out_mesh[0, :, :] = raw_mesh[0, :, :]
+        out_src[0, :] = raw_src[0, :]
+    now = time + step
+    bad = False
+    for r in range(out_map.shape[0]):
+        what = out_map[r, 1]
+        i = out_map[r, 2]
+        if what == OUT_Q:
+            x = y[i]
+        elif what == OUT_V:
+            x = y[n + i]
+        elif what == OUT_ACC:
+            x = raw_acc[0, i]
+        elif what == OUT_COUPLING:  # as CoupledModel.coupling_force, operation for operation
+            s = now - spr_anchor[i, 0]
+            dx = y[i] - (spr_anchor[i, 1] + s * (spr_anchor[i, 2] + s * (0.5 * spr_anchor[i, 3])))
+            dv = y[n + i] - (spr_anchor[i, 2] + s * spr_anchor[i, 3])
+            x = -(spr_k[i] * dx + spr_c[i] * dv) + s_par[law_sources + i, 0]
+        elif what == OUT_SENSOR_Y:
+            x = out_y[0, i]
+        elif what == OUT_SENSOR_ACC:
+            x = out_acc[0, i]
+        elif what == OUT_SENSOR_MESH:
+            x = out_mesh[0, i // 5, i % 5]
+        elif what == OUT_SENSOR_SRC:
+            x = out_src[0, i]
+        else:
+            x = now
+        values[out_map[r, 0]] = x
+        if not math.isfinite(x):
+            bad = True
+    return PORT_NONFINITE if bad else PORT_OK

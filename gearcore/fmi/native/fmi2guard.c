@@ -15,6 +15,9 @@
  *    gearcore/fmi/build.py from the modelDescription.xml it generates): unknown value
  *    reference, wrong type, set of an output, of a fixed parameter after initialisation,
  *    NULL arrays, non-finite Reals -> fmi2Error, not forwarded;
+ *  - Real, Integer and Boolean values are served from memory the shim shares with the slave,
+ *    and the steps of slaves whose step changes nothing are answered here, without entering
+ *    Python (see "values without Python" below);
  *  - the GUID is checked at fmi2Instantiate (a wrong one gives NULL);
  *  - after the inner binary returns fmi2Fatal the instance is dead: every later call but
  *    fmi2FreeInstance returns fmi2Error without touching pythonfmu, and fmi2FreeInstance
@@ -38,6 +41,7 @@
 #include <dlfcn.h>
 #include <math.h>
 #include <stdarg.h>
+#include <stddef.h>
 #include <pthread.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -159,6 +163,28 @@ typedef struct Handle {
     struct Handle *next;
 } Handle;
 
+/**
+ * The values the host gets and sets, shared with the slave (see "values without Python"
+ * below): a 64-byte header, then per value reference real[n], lo[n], hi[n] (doubles),
+ * ival[n] (int32: Integer and Boolean), fed[n] and type[n] (bytes).  The layout is the
+ * slave's too (fmu_base.SharedValues); the flags are plain ints, one instance's calls being
+ * sequential (FMI 2.0) and the slave running only inside a call the shim forwards.
+ */
+typedef struct {
+    char magic[8];     /* SHARE_MAGIC */
+    uint32_t nvars;    /* value references 0 .. nvars - 1 */
+    uint32_t header;   /* bytes before real[] */
+    int32_t bound;     /* slave: it reads its inputs from and writes its outputs to the block */
+    int32_t stepless;  /* slave: its step changes nothing and needs no Python */
+    int32_t failed;    /* slave: it refuses every step (it must say why: forwarded) */
+    int32_t unchecked; /* shim: an input outside its range or a parameter was set; slave: checked */
+    int32_t stale;     /* shim: an input changed since the slave computed its fed outputs */
+    int32_t spare[7];
+} Shared;
+#define SHARE_MAGIC "GCSHARE1"
+#define SHARE_HEADER 64u
+typedef char share_header_is_64_bytes[sizeof(Shared) == SHARE_HEADER ? 1 : -1];
+
 #define INSTANCE_MAGIC 0x47434731u /* "GCG1" */
 
 /** The shim's instance: its own bookkeeping, per instance (no shared mutable state). */
@@ -175,6 +201,10 @@ typedef struct Instance {
     int discarded; /* the last step was refused: fmi2Terminated reports it (see fmi2DoStep) */
     fmi2Boolean logging_on;        /* the host's debug logging (fmi2Instantiate, fmi2SetDebugLogging) */
     fmi2CallbackFunctions *relay;  /* what pythonfmu gets: its logs go through relay_log */
+    Shared *sh;         /* the shared values (NULL: out of memory, every call forwarded) */
+    double *real, *lo, *hi;
+    int32_t *ival;
+    unsigned char *fed;
     struct Instance *next;
 } Instance;
 
@@ -483,6 +513,17 @@ static struct {
     void (*Clear)(void *);
     void (*Delete)(void *);
     int ok;
+    /* for offer_shared: the slave's constructor finds its block in sys._gearcosim_shared */
+    void *(*SysGet)(const char *);
+    int (*SysSet)(const char *, void *);
+    void *(*DictNew)(void);
+    int (*DictSet)(void *, void *, void *);
+    int (*DictDel)(void *, void *);
+    void *(*FromPtr)(void *);
+    void *(*FromULL)(unsigned long long);
+    void (*DecRef)(void *);
+    void (*ErrClear)(void);
+    int api;
 } py;
 static pthread_once_t py_once = PTHREAD_ONCE_INIT;
 static __thread int py_kept; /* this thread has a lasting thread state, or needs none */
@@ -536,6 +577,17 @@ static void py_resolve(void) {
     *(void **)&py.Release = dlsym(RTLD_DEFAULT, "PyGILState_Release");
     *(void **)&py.Clear = dlsym(RTLD_DEFAULT, "PyThreadState_Clear");
     *(void **)&py.Delete = dlsym(RTLD_DEFAULT, "PyThreadState_Delete");
+    *(void **)&py.SysGet = dlsym(RTLD_DEFAULT, "PySys_GetObject");
+    *(void **)&py.SysSet = dlsym(RTLD_DEFAULT, "PySys_SetObject");
+    *(void **)&py.DictNew = dlsym(RTLD_DEFAULT, "PyDict_New");
+    *(void **)&py.DictSet = dlsym(RTLD_DEFAULT, "PyDict_SetItem");
+    *(void **)&py.DictDel = dlsym(RTLD_DEFAULT, "PyDict_DelItem");
+    *(void **)&py.FromPtr = dlsym(RTLD_DEFAULT, "PyLong_FromVoidPtr");
+    *(void **)&py.FromULL = dlsym(RTLD_DEFAULT, "PyLong_FromUnsignedLongLong");
+    *(void **)&py.DecRef = dlsym(RTLD_DEFAULT, "Py_DecRef");
+    *(void **)&py.ErrClear = dlsym(RTLD_DEFAULT, "PyErr_Clear");
+    py.api = py.IsInitialized && py.Ensure && py.Release && py.SysGet && py.SysSet && py.DictNew &&
+             py.DictSet && py.DictDel && py.FromPtr && py.FromULL && py.DecRef && py.ErrClear;
     py.ok = py.IsInitialized && py.GetThisThreadState && py.Ensure && py.SaveThread && py.Release &&
             py.Clear && py.Delete && pthread_key_create(&py_key, thread_ended) == 0 &&
             !getenv("GEARCOSIM_FMI_NO_THREAD_STATE");
@@ -558,6 +610,83 @@ static void keep_python_thread(void) {
     (void)py.SaveThread(); /* releases the GIL; the state stays (counter 1) */
     delete_ended();
 }
+
+/* ---- values without Python ---------------------------------------------------------- */
+/*
+ * pythonfmu enters Python for every call (the GIL, a C++ -> Python call, argument lists):
+ * several microseconds each, and a host makes ~33 value calls per communication step of
+ * two_stage_spur.  The shim therefore keeps every Real, Integer and Boolean value of an
+ * instance in a block it shares with the slave (Shared): fmi2Get* and fmi2Set* are served
+ * from it with the same checks as before, and the slave reads its inputs from it when a
+ * step (or initialization, or a state capture) enters Python and writes its outputs back
+ * before returning.  Forwarded still: Strings; a get of an output that follows the inputs
+ * (a compliance's force, "fed") after an input changed (the slave computes it when read, as
+ * before); every call while the slave has not bound the block.  fmi2DoStep of a slave whose
+ * step needs no Python (stepless: the Shaft and Bearing, whose outputs follow the inputs
+ * when read) is answered here unless the slave failed or an input lies outside its
+ * declared range [lo, hi] (or a parameter changed): those go to the slave, which refuses
+ * the step with its message, as before.  FMU states need nothing of their own: the slave's
+ * state holds every value, and it reads the block before capturing one and writes it after
+ * applying one (a refused state writes nothing: the instance is unchanged).
+ *
+ * The slave's constructor finds its block under its thread's id in the dict
+ * sys._gearcosim_shared, put there by the shim around the inner fmi2Instantiate (and
+ * fmi2Reset, which makes a new slave object), so concurrent instantiations on other threads
+ * (of other kinds, other copies of the binary) never mix theirs up.
+ */
+static int offer_shared(Shared *b, int offer) {
+    void *table, *key, *val;
+    int ok = 0;
+    pthread_once(&py_once, py_resolve);
+    /* GEARCOSIM_FMI_NO_SHARED=1: every value call forwarded, as before (to compare and measure) */
+    if (!py.api || !py.IsInitialized() || (offer && getenv("GEARCOSIM_FMI_NO_SHARED"))) return 0;
+    int g = py.Ensure();
+    table = py.SysGet("_gearcosim_shared"); /* borrowed */
+    if (!table && offer) {
+        void *fresh = py.DictNew();
+        if (fresh && py.SysSet("_gearcosim_shared", fresh) == 0) table = py.SysGet("_gearcosim_shared");
+        if (fresh) py.DecRef(fresh);
+    }
+    key = py.FromULL((unsigned long long)pthread_self());
+    if (table && key) {
+        if (offer) {
+            val = py.FromPtr(b);
+            ok = val && py.DictSet(table, key, val) == 0;
+            if (val) py.DecRef(val);
+        } else if (py.DictDel(table, key) != 0) {
+            py.ErrClear(); /* the slave took it: nothing left to withdraw */
+        }
+    }
+    if (key) py.DecRef(key);
+    py.ErrClear();
+    py.Release(g);
+    return ok;
+}
+
+/** A new block for an instance of m: types from the table, values 0, open ranges. */
+static int share_new(Instance *i, const Module *m) {
+    size_t n = m->nvars;
+    Shared *b = calloc(1, SHARE_HEADER + n * 30 + 8);
+    if (!b) return 0;
+    memcpy(b->magic, SHARE_MAGIC, 8);
+    b->nvars = (uint32_t)n;
+    b->header = SHARE_HEADER;
+    i->sh = b;
+    i->real = (double *)((char *)b + SHARE_HEADER);
+    i->lo = i->real + n;
+    i->hi = i->lo + n;
+    i->ival = (int32_t *)(i->hi + n);
+    i->fed = (unsigned char *)(i->ival + n);
+    for (size_t k = 0; k < n; ++k) {
+        i->lo[k] = -HUGE_VAL;
+        i->hi[k] = HUGE_VAL;
+        i->fed[n + k] = m->vars[k].present ? (unsigned char)m->vars[k].type : 255u; /* type[] */
+    }
+    return 1;
+}
+
+/** Whether the slave serves this instance's values through the block. */
+#define SHARED(i) ((i)->sh && (i)->sh->bound)
 
 /**
  * Check that `call` is allowed in the instance's state; log and refuse otherwise.
@@ -690,7 +819,10 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
     i->next = instances;
     instances = i;
     pthread_mutex_unlock(&lock);
+    /* no block (out of memory): the slave binds none, and every call is forwarded */
+    int offered = share_new(i, m) && offer_shared(i->sh, 1);
     inner = m->fn.Instantiate(name, type, guid, location, i->relay, visible, fmi2True);
+    if (offered) (void)offer_shared(i->sh, 0);
     if (!inner) {
         Instance **p;
         pthread_mutex_lock(&lock);
@@ -701,6 +833,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
         i->magic = 0;
         free(i->relay);
         free(i->name);
+        free(i->sh); /* the slave that may have bound it was never made, or is released */
         free(i);
         return NULL; /* pythonfmu has logged why */
     }
@@ -723,9 +856,10 @@ EXPORT void fmi2FreeInstance(fmi2Component c) {
         if (i->state != DEAD && i->mod->fn.FreeFMUstate(i->inner, &h->inner) >= fmi2Error) i->state = DEAD;
         free(h);
     }
-    if (i->state != DEAD) { /* a dead one leaks: never touched, its relay kept for it */
+    if (i->state != DEAD) { /* a dead one leaks: never touched, its relay and block kept for it */
         i->mod->fn.FreeInstance(i->inner);
         free(i->relay);
+        free(i->sh);
     }
     i->magic = 0;
     free(i->name);
@@ -780,7 +914,14 @@ EXPORT fmi2Status fmi2Terminate(fmi2Component c) {
 
 EXPORT fmi2Status fmi2Reset(fmi2Component c) {
     ENTER("fmi2Reset", ANY_BUT_DEAD);
+    /* pythonfmu makes a new slave object, which binds the block again (or forwarding resumes) */
+    int offered = 0;
+    if (i->sh) {
+        memset(&i->sh->bound, 0, sizeof(Shared) - offsetof(Shared, bound));
+        offered = offer_shared(i->sh, 1);
+    }
     fmi2Status s = inner_status(i, "fmi2Reset", i->mod->fn.Reset(i->inner));
+    if (offered) (void)offer_shared(i->sh, 0);
     if (s <= fmi2Warning) {
         i->state = INSTANTIATED;
         i->time = 0.0;
@@ -848,30 +989,66 @@ static int check_refs(Instance *i, const char *call, const fmi2ValueReference vr
     return 1;
 }
 
+static void share_mark(Instance *i, fmi2ValueReference vr, double x, int real);
+/* Integer and Boolean values from the block (ival); Strings always from the slave. */
 #define GETTER(Name, CType, TYPE)                                                                  \
     EXPORT fmi2Status fmi2Get##Name(fmi2Component c, const fmi2ValueReference vr[], size_t n,      \
                                     CType value[]) {                                               \
         ENTER("fmi2Get" #Name, GET_STATES);                                                        \
         if (!check_refs(i, "fmi2Get" #Name, vr, n, value, TYPE, 0)) return fmi2Error;              \
         if (n == 0) return fmi2OK;                                                                 \
+        if (TYPE != T_STRING && SHARED(i)) {                                                       \
+            for (size_t k = 0; k < n; ++k) memcpy(&value[k], &i->ival[vr[k]], sizeof(int32_t));    \
+            return fmi2OK;                                                                         \
+        }                                                                                          \
         return inner_status(i, "fmi2Get" #Name, i->mod->fn.Get##Name(i->inner, vr, n, value));     \
     }
+/* A set into the block: an input outside its declared range, or any parameter, makes the
+ * next step go through the slave's checks (unchecked), as its own setters did; an input
+ * makes the fed outputs stale.  Booleans are stored as 0 or 1. */
 #define SETTER(Name, CType, TYPE)                                                                  \
     EXPORT fmi2Status fmi2Set##Name(fmi2Component c, const fmi2ValueReference vr[], size_t n,      \
                                     const CType value[]) {                                         \
         ENTER("fmi2Set" #Name, SET_STATES);                                                        \
         if (!check_refs(i, "fmi2Set" #Name, vr, n, value, TYPE, 1)) return fmi2Error;              \
         if (n == 0) return fmi2OK;                                                                 \
+        if (TYPE != T_STRING && SHARED(i)) {                                                       \
+            for (size_t k = 0; k < n; ++k) {                                                       \
+                int32_t x;                                                                         \
+                memcpy(&x, &value[k], sizeof x);                                                   \
+                i->ival[vr[k]] = TYPE == T_BOOLEAN ? (x != 0) : x;                                 \
+                share_mark(i, vr[k], 0.0, 0);                                                      \
+            }                                                                                      \
+            return fmi2OK;                                                                         \
+        }                                                                                          \
         return inner_status(i, "fmi2Set" #Name, i->mod->fn.Set##Name(i->inner, vr, n, value));     \
     }
+static void share_mark(Instance *i, fmi2ValueReference vr, double x, int real) {
+    if (i->mod->vars[vr].causality != C_INPUT) { /* a parameter: checked at initialization */
+        i->sh->unchecked = 1;
+        return;
+    }
+    i->sh->stale = 1;
+    /* the slave checks Real inputs against lo and hi, others itself */
+    if (!real || !(i->lo[vr] <= x && x <= i->hi[vr])) i->sh->unchecked = 1;
+}
 /* No output leaves with fmi2OK unless it is finite: whatever the slave computed, a NaN or an
- * infinity (an overflow from huge inputs, say) is refused with the variable named. */
+ * infinity (an overflow from huge inputs, say) is refused with the variable named.  A fed
+ * output read after an input changed is computed by the slave (forwarded). */
 EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real value[]) {
     ENTER("fmi2GetReal", GET_STATES);
     if (!check_refs(i, "fmi2GetReal", vr, n, value, T_REAL, 0)) return fmi2Error;
     if (n == 0) return fmi2OK;
-    fmi2Status s = inner_status(i, "fmi2GetReal", i->mod->fn.GetReal(i->inner, vr, n, value));
-    if (s > fmi2Warning) return s;
+    fmi2Status s = fmi2OK;
+    int forward = !SHARED(i);
+    if (!forward && i->sh->stale)
+        for (size_t k = 0; k < n && !forward; ++k) forward = i->fed[vr[k]];
+    if (forward) {
+        s = inner_status(i, "fmi2GetReal", i->mod->fn.GetReal(i->inner, vr, n, value));
+        if (s > fmi2Warning) return s;
+    } else {
+        for (size_t k = 0; k < n; ++k) value[k] = i->real[vr[k]];
+    }
     for (size_t k = 0; k < n; ++k)
         if (!isfinite(value[k]))
             return REFUSE(i, "%s: fmi2GetReal: %s = %s is not a finite number (the inputs or parameters "
@@ -879,10 +1056,20 @@ EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], si
                           isnan(value[k]) ? "nan" : value[k] > 0 ? "inf" : "-inf");
     return s;
 }
+EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real value[]) {
+    ENTER("fmi2SetReal", SET_STATES);
+    if (!check_refs(i, "fmi2SetReal", vr, n, value, T_REAL, 1)) return fmi2Error;
+    if (n == 0) return fmi2OK;
+    if (!SHARED(i)) return inner_status(i, "fmi2SetReal", i->mod->fn.SetReal(i->inner, vr, n, value));
+    for (size_t k = 0; k < n; ++k) {
+        i->real[vr[k]] = value[k];
+        share_mark(i, vr[k], value[k], 1);
+    }
+    return fmi2OK;
+}
 GETTER(Integer, fmi2Integer, T_INTEGER)
 GETTER(Boolean, fmi2Boolean, T_BOOLEAN)
 GETTER(String, fmi2String, T_STRING)
-SETTER(Real, fmi2Real, T_REAL)
 SETTER(Integer, fmi2Integer, T_INTEGER)
 SETTER(Boolean, fmi2Boolean, T_BOOLEAN)
 SETTER(String, fmi2String, T_STRING)
@@ -893,7 +1080,11 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolea
     if (!isfinite(t) || !isfinite(h) || h <= 0.0)
         return REFUSE(i, "%s: fmi2DoStep: currentCommunicationPoint = %g, communicationStepSize = %g: "
                       "need finite values and a step > 0 (refused; the instance is unchanged)", i->name, t, h);
-    fmi2Status s = inner_status(i, "fmi2DoStep", i->mod->fn.DoStep(i->inner, t, h, noSetPrior));
+    fmi2Status s;
+    if (SHARED(i) && i->sh->stepless && !i->sh->failed && !i->sh->unchecked)
+        s = fmi2OK; /* its step changes nothing: the slave is not entered */
+    else
+        s = inner_status(i, "fmi2DoStep", i->mod->fn.DoStep(i->inner, t, h, noSetPrior));
     /* fmi2Discard: the slave refused the whole step (it logged why) and kept its state at
      * currentCommunicationPoint (fmus/fmu_base.py do_step), so the instance stays in
      * stepComplete: a master may change inputs and step again (e.g. smaller), besides what

@@ -258,6 +258,29 @@ class GearcoreGearMesh(GearcoreSlave):
         v["dte"], v["force"], v["stiffness"] = lam, force, stiff
         v["dte_velocity"], v["dte_acceleration"] = lam_d, lam_dd
 
+    # --- the fast step (fmu_base.GearcoreSlave._arm_fast): update_outputs, declared --------
+    def fast_model(self):
+        return self.model
+
+    def fast_ports(self):
+        return self._ports
+
+    def fast_outputs(self):
+        from gearcore.dynamics import kernel as K
+
+        n = self.model.n
+        rows = []
+        for i, (nq, nv, na, nt, nwm, nam) in enumerate(self._out_names):
+            if nt is not None:
+                rows += [(nq, K.OUT_Q, i), (nv, K.OUT_V, i), (na, K.OUT_ACC, i), (nt, K.OUT_COUPLING, i),
+                         (nwm, K.OUT_SENSOR_Y, n + i), (nam, K.OUT_SENSOR_ACC, i)]
+            else:
+                rows += [(nq, K.OUT_SENSOR_Y, i), (nv, K.OUT_SENSOR_Y, n + i), (na, K.OUT_SENSOR_ACC, i)]
+        rows += [("pinion.t", K.OUT_TIME, 0), ("gear.t", K.OUT_TIME, 0)]
+        rows += [(name, K.OUT_SENSOR_MESH, j) for j, name in
+                 enumerate(("dte", "force", "stiffness", "dte_velocity", "dte_acceleration"))]
+        return rows
+
     def internal_state(self):
         return self.model.snapshot()
 

@@ -252,8 +252,8 @@ def shared(key: str, variables) -> tuple:
 _ENTRY_NAMESPACES: list = []
 
 
-def slave_entry(module: str, namespace: dict) -> type:
-    """The slave class ``module.module``, for the FMU's entry script.
+def slave_entry(module: str, namespace: dict, name: str | None = None) -> type:
+    """The slave class ``module.name`` (``name`` defaults to ``module``), for the FMU's entry script.
 
     pythonfmu 0.7's ``findClass`` (``PySlaveInstance.cpp``), run by every fmi2Instantiate:
 
@@ -273,8 +273,8 @@ def slave_entry(module: str, namespace: dict) -> type:
        its first instantiation and the host crashes at the second (the "stub slave"
        segfault, the Motor/Load crash of commit 8eb6eac).
 
-    So the script pythonfmu runs is a three-line entry (``resources/Gearcore<Kind>Entry.py``,
-    written by ``gearcore/fmi/build.py``) that only binds the real slave class, imported once
+    So the script pythonfmu runs is a three-line entry (``resources/gearcosim_Gearcore<Kind>Entry_<hash>.py``,
+    written by ``gearcore/fmi/build.py``; every module name inside the FMU is build-specific) that only binds the real slave class, imported once
     per process, under its name: each re-execution then makes no class (what stays is the MRO
     list of the existing class and five repr strings, about 1 KB), and pins the entry's
     namespace once here, exactly the reference that findClass then drops.  The duplicates
@@ -288,7 +288,7 @@ def slave_entry(module: str, namespace: dict) -> type:
         first = sys.path[0]
         if first in sys.path[1:]:
             sys.path[1:] = [p for p in sys.path[1:] if p != first]
-    return getattr(importlib.import_module(module), module)
+    return getattr(importlib.import_module(module), name or module)
 
 
 _TYPES = {"Real": Real, "Integer": Integer, "String": String, "Boolean": Boolean}
@@ -308,6 +308,55 @@ def _finite_tree(x, depth: int = 0) -> bool:
     if isinstance(x, dict):
         return all(isinstance(k, str) and _finite_tree(y, depth + 1) for k, y in x.items())
     return False
+
+
+class SharedValues:
+    """The Real, Integer and Boolean values of one instance, shared with the guard shim.
+
+    The shim (gearcore/fmi/native/fmi2guard.c, "values without Python") serves the host's
+    fmi2Get* and fmi2Set* from this block; the slave reads its inputs (and parameters) from
+    it when a call enters Python and writes its outputs back before returning.  Layout: a
+    64-byte header (magic, nvars, header size, then the int32 flags ``bound``, ``stepless``,
+    ``failed``, ``unchecked``, ``stale``), then per value reference ``real`` (float64),
+    ``lo`` and ``hi`` (float64: the range a Real input must lie in to need no check),
+    ``ival`` (int32: Integers and Booleans), ``fed`` and ``type`` (bytes).
+
+    Parameters
+    ----------
+    address : int
+        The block's address, as the shim offers it (``sys._gearcosim_shared``).
+    variables : dict
+        pythonfmu's ``vars`` (value reference -> variable) and ``decls``, the declared
+        :class:`Var` by name.
+    """
+
+    BOUND, STEPLESS, FAILED, UNCHECKED, STALE = 4, 5, 6, 7, 8
+    TYPES = {"Real": 0, "Integer": 1, "Boolean": 2, "String": 3}
+
+    def __init__(self, address: int, variables: dict, decls: dict):
+        import ctypes
+
+        if ctypes.string_at(address, 8) != b"GCSHARE1":
+            raise ValueError("not a shared block")
+        n, header = (ctypes.c_uint32 * 2).from_address(address + 8)
+        if n != max(variables, default=-1) + 1:
+            raise ValueError("another variable table")
+
+        def view(offset, ctype, count, fmt):
+            return memoryview((ctype * count).from_address(address + offset)).cast("B").cast(fmt)
+
+        self.flags = view(0, ctypes.c_int32, header // 4, "i")
+        self.real = view(header, ctypes.c_double, n, "d")
+        self.lo = view(header + 8 * n, ctypes.c_double, n, "d")
+        self.hi = view(header + 16 * n, ctypes.c_double, n, "d")
+        self.ival = view(header + 24 * n, ctypes.c_int32, n, "i")
+        self.fed = view(header + 28 * n, ctypes.c_uint8, n, "B")
+        types = bytes(view(header + 29 * n, ctypes.c_uint8, n, "B"))
+        for vr, var in variables.items():
+            if types[vr] != self.TYPES[decls[var.name].type]:
+                raise ValueError("another variable table")
+        self._keep = address
+        self.array = None  # numpy's view of real, made when a fast step needs it
 
 
 class GearcoreSlave(Fmi2Slave):
@@ -369,6 +418,110 @@ class GearcoreSlave(Fmi2Slave):
         fixed = set(self.PARAMETER_OUTPUTS)
         self._fed = frozenset(vr for vr, var in self.vars.items()
                               if var.causality == Fmi2Causality.output and var.name not in fixed)
+        self._shared = None
+        self._fast = {}  # step size -> the fast step's arguments (see _arm_fast)
+        self._bind_shared()
+
+    # --- values shared with the guard shim -----------------------------------------------
+    def _bind_shared(self):
+        """Take the block the guard shim offers this instance (SharedValues), if any: the
+        shim then serves the host's value calls from it.  Without a shim (the build, a test
+        in Python) or with a block that does not fit, the values stay in ``self.values``
+        only and the shim forwards every call."""
+        import threading
+        from operator import itemgetter
+
+        table = getattr(sys, "_gearcosim_shared", None)
+        address = table.pop(threading.get_ident(), None) if isinstance(table, dict) else None
+        if not address:
+            return
+        decls = {v.name: v for v in self.all_variables()}
+        try:
+            sh = SharedValues(address, self.vars, decls)
+        except ValueError:
+            return
+        by_vr = sorted((vr, decls[var.name]) for vr, var in self.vars.items())
+        kinds = {"Real": sh.real, "Integer": sh.ival, "Boolean": sh.ival}
+
+        def group(select):
+            """(names, getter of their values, the views and value references)"""
+            rows = [(v.name, vr, v.type) for vr, v in by_vr if v.type in kinds and select(v)]
+            return rows
+
+        self._sh_inputs = group(lambda v: v.causality == INPUT)
+        self._sh_settable = group(lambda v: v.causality != OUTPUT)
+        self._sh_outputs = group(lambda v: v.causality == OUTPUT and v.name != "failed")
+        self._sh_failed = next(vr for vr, v in by_vr if v.name == "failed")
+        real_in = [(n, vr) for n, vr, t in self._sh_inputs if t == "Real"]
+        self._sh_real_in = (tuple(n for n, _ in real_in),
+                            # two spare items: a tuple even for one input (zip stops at the names)
+                            itemgetter(*[vr for _, vr in real_in], 0, 0) if real_in else None)
+        self._sh_other_in = [(n, vr, t) for n, vr, t in self._sh_inputs if t != "Real"]
+        self._sh_real_out = [(n, vr) for n, vr, t in self._sh_outputs if t == "Real"]
+        self._sh_other_out = [(n, vr, t) for n, vr, t in self._sh_outputs if t != "Real"]
+        for vr, (name, lo, hi) in self._settable.items():
+            sh.lo[vr], sh.hi[vr] = lo, hi
+        for vr in self._fed if self.FEEDTHROUGH else ():
+            sh.fed[vr] = 1
+        self._shared = sh
+        self._push_all()
+        f = sh.flags
+        # a step that changes nothing: a compliance whose outputs follow the inputs when read
+        f[sh.STEPLESS] = int(self.FEEDTHROUGH and type(self).step is GearcoreSlave.step)
+        f[sh.BOUND] = 1
+
+    def _pull(self, rows):
+        """Values of ``rows`` (name, vr, type) from the block into ``self.values``."""
+        sh, values = self._shared, self.values
+        real, ival = sh.real, sh.ival
+        for name, vr, t in rows:
+            values[name] = real[vr] if t == "Real" else (ival[vr] != 0 if t == "Boolean" else ival[vr])
+
+    def _pull_inputs(self):
+        """The inputs the host set, into ``self.values`` (a step, a fed output's refresh)."""
+        sh = self._shared
+        names, get = self._sh_real_in
+        if get is not None:
+            self.values.update(zip(names, get(sh.real)))
+        if self._sh_other_in:
+            self._pull(self._sh_other_in)
+        if sh.flags[sh.UNCHECKED]:
+            self._unchecked = True
+        self._dirty = True
+
+    def _pull_all(self):
+        """Every value of the block into ``self.values``: the parameters and inputs the host
+        set, and the outputs a fast step wrote (see :meth:`_fast_step`)."""
+        sh = self._shared
+        self._pull(self._sh_settable)
+        self._pull(self._sh_outputs)
+        if sh.flags[sh.UNCHECKED]:
+            self._unchecked = True
+        self._dirty = True
+
+    def _push_outputs(self):
+        """Outputs and the status flags into the block, as the host will get them."""
+        sh, values = self._shared, self.values
+        real = sh.real
+        for name, vr in self._sh_real_out:
+            real[vr] = values[name]
+        for name, vr, t in self._sh_other_out:
+            sh.ival[vr] = int(values[name])
+        failed = bool(self._failure)
+        sh.ival[self._sh_failed] = failed
+        f = sh.flags
+        f[sh.FAILED] = failed
+        f[sh.UNCHECKED] = int(self._unchecked)
+
+    def _push_all(self):
+        sh, values = self._shared, self.values
+        for name, vr, t in self._sh_settable:
+            if t == "Real":
+                sh.real[vr] = values[name]
+            else:
+                sh.ival[vr] = int(values[name])
+        self._push_outputs()
+        sh.flags[sh.STALE] = 0
 
     # --- variables ---------------------------------------------------------------------
     # The getters and setters pythonfmu keeps in self.vars reach the instance through a weak
@@ -411,6 +564,16 @@ class GearcoreSlave(Fmi2Slave):
     # Fast paths for the calls a master makes every step: pythonfmu's generic versions go
     # through a lambda and a type check per variable.
     def get_real(self, vrs):
+        if self._shared is not None:  # the shim forwards a fed output read after an input changed
+            self._pull_inputs()
+            try:
+                return self._get_real(vrs)
+            finally:
+                self._push_outputs()
+                self._shared.flags[SharedValues.STALE] = 0
+        return self._get_real(vrs)
+
+    def _get_real(self, vrs):
         # a compliance's outputs are computed when one that follows the inputs is read
         if self._dirty and self.FEEDTHROUGH and self._initialized and not self._failure \
                 and not self._fed.isdisjoint(vrs):
@@ -467,6 +630,17 @@ class GearcoreSlave(Fmi2Slave):
         # fmi2Terminated is true: FMPy's simulate stops there with this message).  Not
         # raising: pythonfmu 0.7 would turn an exception into fmi2Fatal and drop the message,
         # and an fmi2Error from fmi2ExitInitializationMode makes libcosim abort its host.
+        if self._shared is not None:
+            self._pull_all()
+            self._fast = {}
+            try:
+                self._exit_initialization_mode()
+            finally:
+                self._push_all()
+            return
+        self._exit_initialization_mode()
+
+    def _exit_initialization_mode(self):
         try:
             self._check_parameters()
             self._check_inputs()
@@ -477,7 +651,108 @@ class GearcoreSlave(Fmi2Slave):
             self._failure = self._message(exc)
             self.log(self._failure, Fmi2Status.error)
 
-    def do_step(self, current_time: float, step_size: float) -> bool:  # noqa: C901
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if self._shared is None:
+            return self._do_step(current_time, step_size)
+        fast = self._fast.get(step_size)
+        if fast is not None and not self._failure and not self._shared.flags[SharedValues.UNCHECKED]:
+            done = self._fast_step(fast)
+            if done is not None:
+                return done
+        self._pull_all()
+        try:
+            ok = self._do_step(current_time, step_size)
+        finally:
+            self._push_outputs()
+        if not ok:
+            self._fast = {}
+        else:
+            # one entry per step size: libcosim's nanosecond clock alternates two (39062 and
+            # 39063 ns for 1/25600 s), each with its own sub-step and sensor coefficients
+            if len(self._fast) >= 4:
+                self._fast = {}
+            armed = self._arm_fast(step_size)
+            if armed is not None:
+                self._fast[step_size] = armed
+        return ok
+
+    # --- the fast step ---------------------------------------------------------------------
+    # A body's step with the block bound, once a step of the same size went through the
+    # Python path: gearcore.dynamics.kernel.port_step reads the inputs from the block, steps
+    # and writes the outputs there, in one compiled call.  What it cannot decide (another
+    # stiffness or damping: maybe another sub-step count; a diverged step; an input the
+    # shim found out of range) goes through the Python path above, which gives the same
+    # result and message as without the block; the equivalence is tested
+    # (tests/fmus/test_fmu_shared_values.py).
+    def fast_model(self):
+        """The body's model (a gearcore.dynamics.coupled.CoupledModel), or None: no fast step."""
+        return None
+
+    def fast_ports(self) -> list:
+        """Per DOF of :meth:`fast_model`, the input names of its port (as :func:`read_ports`)."""
+        return []
+
+    def fast_outputs(self) -> list:
+        """(output name, what, index) for every Real output a step writes, as
+        ``update_outputs`` writes it (what: gearcore.dynamics.kernel OUT_*)."""
+        return []
+
+    def _arm_fast(self, step):
+        """The arguments of the fast step for steps of ``step`` s, or None (not a body, not
+        bound, or the Python path still has work the fast step does not do)."""
+        m = self.fast_model()
+        if m is None or self._failure or self._unchecked or getattr(self, "_warned", True) is False:
+            return None
+        import numpy as np
+
+        from gearcore.dynamics import kernel as K
+
+        kr = m.kernel
+        sub = m._sub
+        if m.sensor_cutoff and m._sos_h is None:
+            return None
+        vr_of = {var.name: vr for vr, var in self.vars.items()}
+        ports = self.fast_ports()
+        in_map = np.full((len(ports), 7), -1, dtype=np.int64)
+        for i, names in enumerate(ports):
+            in_map[i, :len(names)] = [vr_of[x] for x in names]
+        rows = [(vr_of[name], what, index) for name, what, index in self.fast_outputs()]
+        if {r[0] for r in rows} - {vr_of[n] for n in self._real_outputs}:
+            return None
+        out_map = np.array(rows, dtype=np.int64).reshape(-1, 3)
+        n = len(ports)
+        sh = self._shared
+        if sh.array is None:
+            sh.array = np.frombuffer(sh.real, dtype=np.float64)
+        args = (sh.array, in_map, out_map, kr.spr_k[:n].copy(), kr.spr_c[:n].copy(), m.law_sources,
+                bool(m.sensor_cutoff), m.y, m.time, step, step / sub, sub, *kr._args, *m._sensor.view(0),
+                *m._rec.view(0), np.empty_like(m.y), np.empty_like(kr.f_z))
+        return (step, K.port_step, args, m)
+
+    def _fast_step(self, fast):
+        """The fast step; None when the Python path must take it (nothing has changed)."""
+        from gearcore.dynamics.kernel import PORT_CHANGED, PORT_NONFINITE, PORT_OK
+
+        step, port_step, args, m = fast
+        args = args[:8] + (m.time,) + args[9:]
+        code = port_step(*args)
+        if code == PORT_OK:
+            m.time += step
+            return True
+        if code != PORT_NONFINITE:
+            return None  # nothing changed (a diverged step is put back): the Python path
+        m.time += step  # as the Python path: the step is done, its outputs are not finite
+        self._pull_all()
+        try:
+            if self._check_outputs("the step"):
+                return True
+            self._failure = f"{self.__class__.__name__} {self.instance_name}: a non-finite output"
+            return False
+        finally:
+            self._push_outputs()
+            self._fast = {}
+
+    def _do_step(self, current_time: float, step_size: float) -> bool:  # noqa: C901
         # A failed step logs one line (status fmi2Error) and returns False, which pythonfmu
         # reports as fmi2Discard: raising would make it fmi2Fatal, and pythonfmu 0.7's fatal
         # path can leave the host's interpreter unstable afterwards.  A refused step (too
@@ -571,6 +846,8 @@ class GearcoreSlave(Fmi2Slave):
     # --- FMU state ---------------------------------------------------------------------
     def _get_fmu_state(self):
         # legal in every state from instantiation on: before build() there is no model yet
+        if self._shared is not None:  # what the host set since the last call into Python
+            self._pull_all()
         internal = self.internal_state() if self._initialized and not self._failure else None
         return {"values": dict(self.values), "initialized": self._initialized,
                 "failure": self._failure, "internal": internal}
@@ -581,6 +858,9 @@ class GearcoreSlave(Fmi2Slave):
         # variable of this kind, of its type, finite; the parameters in range once initialised)
         # and applied all or nothing: one that does not fit is logged at fmi2Error, which the
         # guard shim returns, and the instance is left as it was (raising would be fmi2Fatal)
+        if self._shared is not None:  # restoring the instance as it is now, should it be refused
+            self._pull_all()
+            self._fast = {}  # the model may be rebuilt: its arrays are new
         problem = self._state_problem(state)
         if problem is None:
             saved, values = dict(self.__dict__), dict(self.values)
@@ -597,6 +877,8 @@ class GearcoreSlave(Fmi2Slave):
         if problem is not None:
             self.log(f"{self.__class__.__name__} {self.instance_name}: fmi2SetFMUstate: {problem}: not a "
                      "state of this FMU (refused; the instance is unchanged)", Fmi2Status.error)
+        elif self._shared is not None:
+            self._push_all()
 
     def _apply_state(self, state):
         self.values.update(state["values"])
@@ -915,6 +1197,21 @@ class RotorSlave(GearcoreSlave):
         v["flange.w_measured"] = float(sens.y[0, 1])
         v["flange.a_measured"] = float(sens.acc[0, 0])
         v["law_torque"] = float(sens.src[0, 0])
+
+    # the fast step (GearcoreSlave._arm_fast): update_outputs, declared
+    def fast_model(self):
+        return self.body
+
+    def fast_ports(self):
+        return [_ROTOR_PORT]
+
+    def fast_outputs(self):
+        from gearcore.dynamics import kernel as K
+
+        return [("flange.phi", K.OUT_Q, 0), ("flange.w", K.OUT_V, 0), ("flange.a", K.OUT_ACC, 0),
+                ("flange.t", K.OUT_TIME, 0), ("flange.tau_coupling", K.OUT_COUPLING, 0),
+                ("flange.w_measured", K.OUT_SENSOR_Y, 1), ("flange.a_measured", K.OUT_SENSOR_ACC, 0),
+                ("law_torque", K.OUT_SENSOR_SRC, 0)]
 
     def internal_state(self):
         return {"model": self.body.snapshot()}
