@@ -18,6 +18,7 @@ variables of the gearcore FMU it replaces (documentation/index.html in each FMU)
 """
 
 import argparse
+import time
 import warnings
 from pathlib import Path
 
@@ -78,23 +79,35 @@ for fmu in fmus.values():
 wires = [(s, vr[s][sv], d, vr[d][dv]) for s, sv, d, dv, _ in fmu_connections(system)]
 for s, sv, d, dv, role in fmu_connections(system):
     print(f"  {s}.{sv} -> {d}.{dv}  ({role})")
+# the wires grouped: one getReal per source FMU and one setReal per destination FMU a step
+# (every FMI call costs the host a few microseconds, a call per wire several times more)
+reads = {}  # source -> its output value references, in order
+for s, sv, d, dv in wires:
+    reads.setdefault(s, [])
+    if sv not in reads[s]:
+        reads[s].append(sv)
+writes = {}  # destination -> [(its input vr, (source, position in the source's read))]
+for s, sv, d, dv in wires:
+    writes.setdefault(d, []).append((dv, (s, reads[s].index(sv))))
 meshes = list(system.stages)
 n, h = int(round(duration * fs)), 1.0 / fs
 dte = np.empty((n, len(meshes)))
+t0, c0 = time.perf_counter(), time.process_time()
 for k in range(n):
     dte[k] = [fmus[m].getReal([vr[m]["dte"]])[0] for m in meshes]
     if args.gauss_seidel:
         for name, fmu in fmus.items():
-            for s, sv, d, dv in wires:
-                if d == name:
-                    fmu.setReal([dv], fmus[s].getReal([sv]))
+            if name in writes:
+                got = {s: fmus[s].getReal(reads[s]) for s in {src for _, (src, _) in writes[name]}}
+                fmu.setReal([dv for dv, _ in writes[name]], [got[s][i] for _, (s, i) in writes[name]])
             fmu.doStep(k * h, h)
     else:
-        values = [(d, dv, fmus[s].getReal([sv])[0]) for s, sv, d, dv in wires]
-        for d, dv, x in values:
-            fmus[d].setReal([dv], [x])
+        got = {s: fmus[s].getReal(vrs) for s, vrs in reads.items()}
+        for d, pairs in writes.items():
+            fmus[d].setReal([dv for dv, _ in pairs], [got[s][i] for _, (s, i) in pairs])
         for fmu in fmus.values():
             fmu.doStep(k * h, h)
+loop_seconds, loop_cpu_seconds = time.perf_counter() - t0, time.process_time() - c0
 for fmu in fmus.values():
     fmu.terminate()
     fmu.freeInstance()
@@ -102,4 +115,4 @@ for fmu in fmus.values():
 out = Path(f"cosim_{system.name}_{args.scenario}.csv")
 np.savetxt(out, np.column_stack([np.arange(n) / fs, dte]), delimiter=",", comments="",
            header=",".join(["time_s", *[f"{m}.dte_m" for m in meshes]]))
-print(f"{n} samples of {', '.join(meshes)} DTE written to {out}")
+print(f"{n} samples of {', '.join(meshes)} DTE written to {out} ({loop_seconds:.2f} s for the loop)")

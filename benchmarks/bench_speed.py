@@ -1,0 +1,240 @@
+"""Benchmark: every engine on two_stage_spur at 1/25600 s, as ratios to the reference engine.
+
+Runs in one process, one after the other (a shared machine: compare the ratios, not the
+seconds): the reference engine (compiled, monolithic), our FMPy master
+(``gearcore.fmi.master.CoSimulation``), the plain Jacobi loop of
+``system_models/cosim_fmpy.py``, libcosim on the exported SSP (its default thread pool,
+then the process bound to one CPU) and ecos on the SSP (loading included).  Then the cost
+of one communication step per FMU: the Python crossing (fmi2DoStep through the guard shim
+and pythonfmu, less the slave's own do_step), the slave's step (the compiled kernel call
+and the Python around it) and the host's overhead (everything else our master does).
+
+``--forwarded`` also runs our master with every value call forwarded to Python
+(``GEARCOSIM_FMI_NO_SHARED=1``: the guard shim as it was before it shared the values).
+
+Run: ``python benchmarks/bench_speed.py [--duration 1] [--skip ecos,libcosim,...] [--forwarded]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import os
+import runpy
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent / "system_models"
+STEP = 1.0 / 25600
+
+
+def system_of(scenario: str = "healthy"):
+    from gearcore.dynamics.description import load_description
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return load_description(ROOT / "two_stage_spur").build(scenario)
+
+
+def reference(system, d: float) -> float:
+    from gearcore.dynamics.reference import ReferenceModel
+
+    model = ReferenceModel(system)
+    model.simulate(0.01)  # compile or load the kernel
+    c0, t0 = time.process_time(), time.perf_counter()
+    model.simulate(d)
+    return (time.perf_counter() - t0) / d, (time.process_time() - c0) / d
+
+
+def our_master(system, d: float, forwarded: bool = False) -> float:
+    from gearcore.fmi.build import DEFAULT_FMU_DIR
+    from gearcore.fmi.master import CoSimulation
+
+    if forwarded:
+        os.environ["GEARCOSIM_FMI_NO_SHARED"] = "1"  # read by the shim at fmi2Instantiate
+    try:
+        cs = CoSimulation(system, DEFAULT_FMU_DIR)
+    finally:
+        os.environ.pop("GEARCOSIM_FMI_NO_SHARED", None)
+    c0, t0 = time.process_time(), time.perf_counter()
+    cs.run(d, steps_per_sample=1)
+    return (time.perf_counter() - t0) / d, (time.process_time() - c0) / d
+
+
+def plain_loop(d: float) -> float:
+    """system_models/cosim_fmpy.py as a user runs it (its own timing of the loop)."""
+    argv = sys.argv
+    sys.argv = ["cosim_fmpy.py", str(ROOT / "two_stage_spur"), "--duration", str(d)]
+    cwd = os.getcwd()
+    os.chdir(tempfile.mkdtemp(prefix="bench-speed-"))
+    try:
+        ns = runpy.run_path(str(ROOT / "cosim_fmpy.py"), run_name="__main__")
+    finally:
+        sys.argv = argv
+        os.chdir(cwd)
+    return ns["loop_seconds"] / d, ns["loop_cpu_seconds"] / d
+
+
+def ssp_file(system, d: float) -> Path:
+    from gearcore.dynamics.reference import ReferenceModel
+    from gearcore.fmi.build import DEFAULT_FMU_DIR
+    from gearcore.fmi.ssp import export_ssp
+
+    return export_ssp(system, Path(tempfile.mkdtemp(prefix="bench-speed-")) / "two_stage_spur.ssp",
+                      DEFAULT_FMU_DIR, max(1.0, d), reference=ReferenceModel(system))
+
+
+def libcosim(system, ssp: Path, d: float, one_cpu: bool) -> float:
+    sys.path.insert(0, str(HERE))
+    import fmpy
+    from bench_libcosim import libcosim_run
+
+    from gearcore.fmi.build import DEFAULT_FMU_DIR
+
+    md = fmpy.read_model_description(str(DEFAULT_FMU_DIR / "GearcoreGearMesh.fmu"))
+    dte_vr = next(v.valueReference for v in md.modelVariables if v.name == "dte")
+    cpu = min(os.sched_getaffinity(0)) if one_cpu else None
+    wall, cpu_time, _ = libcosim_run(ssp, list(system.stages), d, dte_vr, cpu=cpu)
+    return wall / d, cpu_time / d
+
+
+def ecos(ssp: Path, d: float) -> float:
+    """ecos' own loop over d s (one EcosSimulation.step call), loading the SSP included."""
+    import ctypes
+    import glob
+
+    libs = sorted(glob.glob(os.path.join(sys.prefix, "lib", "libtbb.so.12*"))
+                  + glob.glob(os.path.join(sys.base_prefix, "lib", "libtbb.so.12*")))
+    if libs:
+        ctypes.CDLL(libs[0], mode=ctypes.RTLD_GLOBAL)
+    import ecospy
+    from ecospy.lib import EcosLib
+
+    EcosLib.set_log_level("err")
+    c0, t0 = time.process_time(), time.perf_counter()
+    sim = ecospy.EcosSimulation(step_size=STEP, ssp_path=str(ssp))
+    if not sim.init(parameter_set="initial"):
+        raise RuntimeError("ecos init failed")
+    sim.step(int(round(d / STEP)))
+    wall, cpu_time = time.perf_counter() - t0, time.process_time() - c0
+    sim.terminate()
+    sim.free()
+    return wall / d, cpu_time / d
+
+
+def breakdown(system, chunks: int = 20, steps: int = 100) -> dict:
+    """Microseconds per communication step of each body FMU in our master: fmi2DoStep, the
+    crossing into Python (fmi2DoStep less the slave's do_step), the slave's do_step, the
+    compiled step in it (gearcore.dynamics.kernel.port_step), and the host's overhead (the
+    master's step less the bodies' fmi2DoSteps: transfers, ctypes calls, the Python loop).
+    Each figure is the least over ``chunks`` runs of ``steps`` steps (a shared machine: the
+    least is the least disturbed)."""
+    from pythonfmu import Fmi2Slave
+
+    from gearcore.fmi.build import DEFAULT_FMU_DIR
+    from gearcore.fmi.master import CoSimulation
+
+    cs = CoSimulation(system, DEFAULT_FMU_DIR)
+    cs.initialize()
+    t = 0.0
+    for _ in range(20):  # arm the fast steps (the first step of each size goes through Python)
+        cs.step(t, STEP)
+        t += STEP
+    slaves = {o.instance_name: o for o in gc.get_objects() if isinstance(o, Fmi2Slave)}
+    acc = {name: [0.0, 0.0, 0.0] for name in cs.bodies}  # slave do_step, fmi2DoStep, compiled step
+
+    def timer(fn, cell, index):
+        def call(*args):
+            t0 = time.perf_counter()
+            try:
+                return fn(*args)
+            finally:
+                cell[index] += time.perf_counter() - t0
+        return call
+
+    for name in cs.bodies:
+        s = slaves[name]
+        s.do_step = timer(s.do_step, acc[name], 0)  # pythonfmu looks the method up on the instance
+        s._fast = {h: (f[0], timer(f[1], acc[name], 2), f[2], f[3]) for h, f in s._fast.items()}
+    cs._steppers = [(inst, timer(do_step, acc[inst.name], 1), comp) for inst, do_step, comp in cs._steppers]
+    best = {}
+    for _ in range(chunks):
+        for cell in acc.values():
+            cell[:] = [0.0, 0.0, 0.0]
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            cs.step(t, STEP)
+            t += STEP
+        total = (time.perf_counter() - t0) / steps * 1e6
+        row = {"master step": total, "host overhead": total - sum(c[1] for c in acc.values()) / steps * 1e6}
+        for name, (py, fmi, kern) in acc.items():
+            row[name] = (fmi / steps * 1e6, (fmi - py) / steps * 1e6, py / steps * 1e6, kern / steps * 1e6)
+        for key, value in row.items():
+            if key not in best:
+                best[key] = value
+            elif isinstance(value, float):
+                best[key] = min(best[key], value)
+            else:
+                best[key] = tuple(map(min, best[key], value))
+    cs.terminate()
+    return best
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=1.0, help="simulated seconds per engine")
+    parser.add_argument("--skip", default="", help="comma-separated: master, plain, libcosim, ecos, breakdown")
+    parser.add_argument("--forwarded", action="store_true", help="also our master with every value call forwarded")
+    args = parser.parse_args(argv)
+    d, skip = args.duration, set(filter(None, args.skip.split(",")))
+
+    from gearcore.fmi.build import DEFAULT_FMU_DIR, build_all
+
+    build_all(DEFAULT_FMU_DIR)
+    system = system_of()
+    our_master(system, 0.01)  # FMU extraction, the FMUs' kernels loaded
+    load = os.getloadavg()
+    rows = [("reference engine (compiled, monolithic)", reference(system, d))]
+    if "master" not in skip:
+        rows.append(("our FMPy master (gearcore.fmi.master)", our_master(system, d)))
+        if args.forwarded:
+            rows.append(("  the same, every value call through Python", our_master(system, d, forwarded=True)))
+    if "plain" not in skip:
+        rows.append(("plain Jacobi loop (system_models/cosim_fmpy.py)", plain_loop(d)))
+    if not {"libcosim", "ecos"} <= skip:
+        ssp = ssp_file(system, d)
+        if "libcosim" not in skip:
+            rows.append(("libcosim on the SSP, default thread pool", libcosim(system, ssp, d, False)))
+            rows.append(("libcosim on the SSP, bound to one CPU", libcosim(system, ssp, d, True)))
+        if "ecos" not in skip:
+            rows.append(("ecos on the SSP (loading included)", ecos(ssp, d)))
+    rows.append(("reference engine, again", reference(system, d)))
+    ref = min(rows[0][1][0], rows[-1][1][0])
+    ref_cpu = min(rows[0][1][1], rows[-1][1][1])
+    print(f"two_stage_spur healthy, {d:g} s simulated at 1/25600 s, {len(system.components)} FMUs; "
+          f"load average {load[0]:.2f} before, {os.getloadavg()[0]:.2f} after, {os.cpu_count()} CPUs")
+    print("wall and process CPU time (all threads) per simulated second; on a busy machine the CPU time is")
+    print("the steadier figure (it leaves out the time others' processes ran)")
+    print(f"{'engine':52s} {'wall s':>8s} {'/ ref':>6s} {'CPU s':>8s} {'/ ref':>6s}")
+    for name, (x, c) in rows:
+        print(f"{name:52s} {x:8.3f} {x / ref:6.1f} {c:8.3f} {c / ref_cpu:6.1f}")
+    if "breakdown" not in skip:
+        b = breakdown(system)
+        print("cost per communication step in our master, microseconds (least of 20 runs of 100 steps):")
+        print(f"  {'body FMU':10s} {'fmi2DoStep':>10s} {'crossing':>9s} {'slave step':>10s} {'of it compiled':>14s}")
+        for name in system.components:
+            if name in b:
+                print(f"  {name:10s} " + " ".join(f"{x:{w}.2f}" for x, w in zip(b[name], (10, 9, 10, 14))))
+        print(f"  host overhead (transfers, ctypes calls, the Python loop): {b['host overhead']:.2f}; "
+              f"master step in all: {b['master step']:.2f}")
+        print("  the compliance FMUs (shafts, bearings): not stepped by our master; in other hosts the "
+              "guard shim answers their fmi2DoStep without Python")
+    sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
