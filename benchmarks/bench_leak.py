@@ -41,8 +41,9 @@ def unfixed_copy(fmu: Path, kind: str, out: Path) -> Path:
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:
         for info in src.infolist():
             data = src.read(info)
-            if info.filename == "resources/slavemodule.txt":
-                data = f"Gearcore{kind}".encode()
+            if info.filename == "resources/slavemodule.txt":  # the slave script's (build-specific) name
+                data = next(n[len("resources/"):-3] for n in src.namelist()
+                            if n.startswith(f"resources/gearcosim_Gearcore{kind}_")).encode()
             dst.writestr(info, data)
     return target
 

@@ -140,8 +140,22 @@ def base_module() -> str:
     return f"gearcosim_fmu_base_{digest}"
 
 
+def slave_module(kind: str) -> str:
+    """The name of the slave script ``Gearcore<kind>.py`` inside the FMU: build-specific, as
+    :func:`base_module`, so that a host's own top-level module ``Gearcore<kind>`` cannot
+    stand in for it."""
+    digest = hashlib.sha256(slave_script(kind)).hexdigest()[:12]
+    return f"gearcosim_Gearcore{kind}_{digest}"
+
+
+def entry_module(kind: str) -> str:
+    """The name of the entry script inside the FMU (``resources/slavemodule.txt``), build-specific."""
+    digest = hashlib.sha256(entry_script(kind)).hexdigest()[:12]
+    return f"gearcosim_Gearcore{kind}Entry_{digest}"
+
+
 def slave_script(kind: str) -> bytes:
-    """``resources/Gearcore<kind>.py``: the slave script importing :func:`base_module`."""
+    """``resources/<slave_module(kind)>.py``: the slave script importing :func:`base_module`."""
     text = (SLAVES / f"Gearcore{kind}.py").read_bytes()
     renamed = text.replace(b"\nfrom fmu_base import ", f"\nfrom {base_module()} import ".encode())
     if renamed.count(base_module().encode()) != 1:
@@ -150,17 +164,18 @@ def slave_script(kind: str) -> bytes:
 
 
 def entry_script(kind: str) -> bytes:
-    """``resources/Gearcore<kind>Entry.py``, the module pythonfmu's binary loads (slavemodule.txt).
+    """``resources/<entry_module(kind)>.py``, the module pythonfmu's binary loads (slavemodule.txt).
 
     pythonfmu 0.7 re-executes that module's file at every fmi2Instantiate and keeps every
     class the execution makes, and over-releases the module's namespace once each time
     (``fmu_base.slave_entry`` says how): the entry therefore defines no class, only binds
     the slave class imported once from ``Gearcore<kind>.py``, and makes up that reference.
     """
+    slave = f"gearcosim_Gearcore{kind}_{hashlib.sha256(slave_script(kind)).hexdigest()[:12]}"
     return (f'"""pythonfmu\'s entry for Gearcore{kind} (written by gearcore/fmi/build.py): run at every\n'
-            f'fmi2Instantiate, it binds the class of Gearcore{kind}.py, imported once (fmu_base.slave_entry)."""\n'
+            f'fmi2Instantiate, it binds the class of {slave}.py, imported once (fmu_base.slave_entry)."""\n'
             f"from {base_module()} import slave_entry\n"
-            f'Gearcore{kind} = slave_entry("Gearcore{kind}", globals())\n').encode()
+            f'Gearcore{kind} = slave_entry("{slave}", globals(), "Gearcore{kind}")\n').encode()
 
 
 def source_hash(kind: str) -> str:
@@ -256,7 +271,7 @@ table{{border-collapse:collapse}} pre{{background:#f4f4f4;padding:1em;white-spac
 <pre>{notes}</pre>
 <h2>Running it</h2>
 <p>The FMU is a pythonfmu co-simulation FMU: its binary embeds a Python interpreter loader and
-runs <code>resources/Gearcore{kind}.py</code> with the bundled <code>gearcore</code> package.
+runs <code>resources/{slave_module(kind)}.py</code> with the bundled <code>gearcore</code> package.
 It needs Python 3.10 to 3.12 with numpy, scipy and numba installed (see
 <code>externalDependencies.txt</code>).</p>
 <p>From Python: <code>fmpy.simulate_fmu("Gearcore{kind}.fmu")</code>; a Python host (FMPy,
@@ -364,11 +379,11 @@ def _build_fmu(kind: str, out_dir: Path, digest: str, force: bool) -> tuple:
     entries = {}
     entries["modelDescription.xml"] = model_description(kind, digest)
     entries["resources/guard.txt"] = guard_table(entries["modelDescription.xml"])
-    entries[f"resources/Gearcore{kind}.py"] = slave_script(kind)
+    entries[f"resources/{slave_module(kind)}.py"] = slave_script(kind)
     entries[f"resources/{base_module()}.py"] = (SLAVES / "fmu_base.py").read_bytes()
     # pythonfmu runs the entry, not the slave script, at every instantiation (entry_script)
-    entries[f"resources/Gearcore{kind}Entry.py"] = entry_script(kind)
-    entries["resources/slavemodule.txt"] = f"Gearcore{kind}Entry".encode()
+    entries[f"resources/{entry_module(kind)}.py"] = entry_script(kind)
+    entries["resources/slavemodule.txt"] = entry_module(kind).encode()
     for f in _bundled_gearcore():  # only what the slaves import
         entries[f"resources/gearcore/{f.relative_to(PACKAGE).as_posix()}"] = f.read_bytes()
     here = Path(pythonfmu.__file__).parent

@@ -31,7 +31,7 @@ Two pythonfmu 0.7 defects shape this harness (see the test modules for reproduct
   ``GearcoreLoad.py`` before commit 8eb6eac -- loses its module dict at the first
   instantiation, and the second instantiation in the process reads freed memory ("Failed
   to instantiate model", ``free(): invalid pointer`` or SIGSEGV).
-  Since the FMUs run an entry script (``resources/Gearcore<Kind>Entry.py``, named in
+  Since the FMUs run an entry script (``resources/gearcosim_Gearcore<Kind>Entry_<hash>.py``, named in
   ``slavemodule.txt``; ``fmu_base.slave_entry``) that defines no class and makes up that
   reference itself, the slave script is executed once per process and its classes are not
   leaked (``test_fmu_leak.py``).

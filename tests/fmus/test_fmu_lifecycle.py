@@ -275,7 +275,8 @@ def test_a_port_wired_only_with_its_torque_says_what_to_connect(slave):
 HOST_MODULES_SCRIPT = """
 import sys, types
 # a host with top-level modules of the names the FMU's own Python files had
-for name in ("fmu_base",):
+NAMES = ("fmu_base", "GearcoreShaft", "GearcoreShaftEntry", "GearcoreMotor", "GearcoreMotorEntry")
+for name in NAMES:
     sys.modules[name] = types.ModuleType(name)
 fmus = load_fmus({k: FMU_PATHS[k] for k in ("Shaft", "Motor")}, SCRATCH)
 for kind in ("Shaft", "Motor"):
@@ -283,14 +284,16 @@ for kind in ("Shaft", "Motor"):
     s.initialize()
     s.step(1e-4)
     s.free()
-assert sys.modules["fmu_base"].__dict__.get("slave_entry") is None  # the host's, untouched
+for name in NAMES:  # the host's, untouched
+    assert set(vars(sys.modules[name])) <= {"__name__", "__doc__", "__package__", "__loader__", "__spec__"}, name
 print("DONE")
 """
 
 
 def test_a_host_module_named_like_the_fmus_base_module(run_script):
-    # the slaves' shared module was the top-level "fmu_base": a host's module of that name
-    # was imported instead, and fmi2Instantiate failed
+    # the slaves' shared module was the top-level "fmu_base", the slave and entry scripts
+    # "Gearcore<Kind>" and "Gearcore<Kind>Entry": a host's module of such a name was imported
+    # instead, and fmi2Instantiate failed
     res = run_script(HOST_MODULES_SCRIPT)
     assert res.returncode == 0 and "DONE" in res.stdout, (res.returncode, res.stdout[-800:], res.stderr[-2000:])
 
