@@ -44,6 +44,10 @@ STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pendi
 FMI_TYPES = ("Real", "Integer", "Boolean", "String")
 GOOD_STEPS = (1.0 / 25600, 1e-4, 5e-4)
 WILD_STEPS = (0.0, -1e-4, 10.0, 1e-12, float("nan"), float("inf"), -float("inf"), 1e300, 1e-14, 5e-324, 1e-10)
+#: edge sequences (every sixth, conformant): a first doStep this short, or a sensor_cutoff this
+#: low set before initialization (each once gave NaN outputs for ever with fmi2OK)
+EDGE_STEPS = (1e-13, 1e-14, 1e-15, 5e-324)
+EDGE_CUTOFFS = (1e-3, 1e-4, 1e-9, 5e-324)
 WILD_REALS = (float("nan"), float("inf"), -float("inf"), 1e300, -1e300, 1e-300, 0.0, -0.0, 1e308, -1.7e308,
               5e-324)
 WILD_INTS = (0, -1, 1, 2**31 - 1, -2**31, 7)
@@ -138,6 +142,10 @@ class Sequence:
         self.blobs = []               # serialized states
         self.setup_done = False
         self._before = "instantiated"
+        # every sixth sequence (a conformant one) starts at an edge: alternately a tiny first
+        # step and a tiny sensor cutoff (see EDGE_STEPS), its outputs read right after
+        self.edge = None if index % 6 else ("cutoff", "step")[(index // 6) % 2]
+        self.first_step = True
 
     # --- argument generators -------------------------------------------------------------
     def _var(self, kinds=None, settable_in=None):
@@ -238,14 +246,13 @@ class Sequence:
         self._record(f"set{typ}", status, note)
         self._after(status)
 
-    def op_get(self, wild):
+    def op_get(self, wild, typ=None):
         r = self.rng
         if wild:
             typ = r.choice(FMI_TYPES)
             vrs = self._wild_vrs(typ, r.randint(0, 4))
         else:
-            v = self._var()
-            typ = v[1]
+            typ = typ or self._var()[1]
             vrs = [x[0] for x in self.model.vars if x[1] == typ]
         from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2String, fmi2ValueReference
         out = ({"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean, "String": fmi2String}[typ]
@@ -279,6 +286,14 @@ class Sequence:
         self._simple("enterInitializationMode", self.host.dll.fmi2EnterInitializationMode, "initialization")
 
     def op_exit(self, wild):
+        cutoff = next((v for v in self.model.vars if v[5] == "sensor_cutoff"), None)
+        if self.edge == "cutoff" and cutoff is not None and self.state == "initialization":
+            from fmpy.fmi2 import fmi2Real, fmi2ValueReference
+            status, note = self._call("setReal", self.host.dll.fmi2SetReal, self.host.c,
+                                      (fmi2ValueReference * 1)(cutoff[0]), 1,
+                                      (fmi2Real * 1)(self.rng.choice(EDGE_CUTOFFS)))
+            self._record("setReal", status, note)
+            self.emit(("edge", "cutoff"))
         self._simple("exitInitializationMode", self.host.dll.fmi2ExitInitializationMode, "stepComplete")
 
     def op_terminate(self, wild):
@@ -291,6 +306,12 @@ class Sequence:
     def op_step(self, wild):
         r = self.rng
         h = r.choice(WILD_STEPS) if wild and r.random() < 0.6 else r.choice(GOOD_STEPS)
+        first = self.first_step
+        edge = self.edge == "step" and first and not wild
+        if edge:
+            h = r.choice(EDGE_STEPS)
+            self.emit(("edge", "step"))
+        self.first_step = False
         t = self.time if not wild or r.random() < 0.8 else r.choice((0.0, -1.0, float("nan")))
         status, note = self._call("doStep", self.host.dll.fmi2DoStep, self.host.c, t, h, 1)
         self._record("doStep", status, note)
@@ -299,6 +320,8 @@ class Sequence:
         elif status == 2:
             self.state = "stepFailed"
         self._after(status)
+        if first and self.edge and not wild:
+            self.op_get(False, typ="Real")  # the outputs right after: never NaN with fmi2OK
 
     def op_get_state(self, wild):
         from fmpy.fmi2 import fmi2FMUstate
@@ -555,14 +578,17 @@ def fuzz(models: dict, sequences: int, seed=0, timeout: float = 20.0, jobs: int 
                       "by_op": collections.defaultdict(collections.Counter),
                       "conformant_errors": collections.Counter(), "first_conformant_error": collections.Counter(),
                       "stepped": 0, "dead": 0, "nan_outputs": 0, "unlogged_errors": 0, "foreign_states_accepted": 0,
-                      "fatal": 0, "harness_errors": []} for kind in models}
+                      "fatal": 0, "harness_errors": [], "edge": collections.Counter()} for kind in models}
 
     def finish(conn, verdict, detail=None):
         proc, kind, index, _, records = running.pop(conn)
         s = summary[kind]
         s["sequences"] += 1
         s["dead"] += any(r[0] == "dead" for r in records)
-        records = [r for r in records if r[0] not in ("done", "dead")]
+        for r in records:
+            if r[0] == "edge":
+                s["edge"][r[1]] += 1
+        records = [r for r in records if r[0] not in ("done", "dead", "edge")]
         first = True
         for op, status, *note in records:
             name = STATUS.get(status, str(status))

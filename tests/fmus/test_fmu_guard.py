@@ -694,6 +694,11 @@ def test_fuzz_subset_no_crash_hang_fatal_or_nan(fmu_paths, tmp_path):
         assert s["foreign_states_accepted"] == 0, (kind, s)  # another kind's state is refused
         assert s["statuses"].get("Error", 0) > 0  # the non-conformant calls were refused
         assert s["stepped"] > 0                   # and some sequences got as far as stepping
+        # the edges that once gave NaN outputs with fmi2OK were reached: a first step of
+        # h <= 1e-13 s, and (the bodies) a sensor_cutoff <= 1e-3 Hz, outputs read right after
+        assert s["edge"].get("step", 0) >= 2, (kind, s["edge"])
+        if kind in ("GearMesh", "Motor", "Load"):
+            assert s["edge"].get("cutoff", 0) >= 2, (kind, s["edge"])
 
 
 def test_fmus_ship_the_shim_and_the_variable_table(fmu_paths):
