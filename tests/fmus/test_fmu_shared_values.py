@@ -63,10 +63,13 @@ def transcript(kind: str, fmu_path: str, scratch: str) -> list:
                 log(f"{what}: get {v[5]}", s, list(buf) if s <= WARNING else None)
 
     def set_inputs(scale):
-        # every Real input moved off its start, in its declared range (the start's sign kept)
+        # every Real input moved off its start, in its declared range; a body's coupling
+        # stiffness and damping (.c, .d) the same every time, as a master sets them: its
+        # compiled step runs only while they stay (another value goes through Python)
         vrs = [v[0] for v in real_inputs]
         vals = [(float(v[4] or 0.0) * (1.0 + 1e-3 * scale)) + 1e-9 * scale * (k + 1) for k, v in enumerate(real_inputs)]
-        vals = [abs(x) if v[5].endswith((".c", ".d")) else x for x, v in zip(vals, real_inputs)]
+        vals = [abs(float(v[4] or 0.0)) + 1e-9 * (k + 1) if v[5].endswith((".c", ".d")) else x
+                for k, (x, v) in enumerate(zip(vals, real_inputs))]
         s = dll.fmi2SetReal(c, (ctypes.c_uint * len(vrs))(*vrs), len(vrs), (ctypes.c_double * len(vrs))(*vals))
         log(f"set inputs {scale}", s)
 
@@ -83,25 +86,26 @@ def transcript(kind: str, fmu_path: str, scratch: str) -> list:
     get_all("before the first step")
     h = 1.0 / 25600
     state = ctypes.c_void_p()
-    for k in range(3):
+    for k in range(5):
         set_inputs(2 + k)
         get_all(f"inputs {k} set")
         step(k * h, h)
         get_all(f"after step {k}")
         if k == 0:
             log("get state", dll.fmi2GetFMUstate(c, ctypes.byref(state)))
-    step(3 * h, 1.0)  # too long for a body: refused, the instance unchanged
+    step(5 * h, 1.0)  # too long for a body: refused, the instance unchanged
     get_all("after a refused step")
     bad = next((v for v in real_inputs if v[5].endswith(".c")), None)
     if bad is not None:  # below its declared minimum 0: the step is refused by name
         log("set out of range", dll.fmi2SetReal(c, (ctypes.c_uint * 1)(bad[0]), 1, (ctypes.c_double * 1)(-1.0)))
-        step(3 * h, h)
+        step(5 * h, h)
         get_all("after an out-of-range input")
     set_inputs(9)  # changed after the capture: the restore puts back the captured inputs
     log("set state", dll.fmi2SetFMUstate(c, state))
     get_all("after restoring the state")
-    step(h, h)
-    get_all("after a step from the restored state")
+    for k in range(3):  # the first through Python (the restored model is new), then compiled
+        step((1 + k) * h, h)
+        get_all(f"after step {k} from the restored state")
     size = ctypes.c_size_t()
     log("size", dll.fmi2SerializedFMUstateSize(c, state, ctypes.byref(size)))
     raw = (ctypes.c_char * size.value)()
