@@ -539,24 +539,16 @@ def port_step(values, in_map, out_map, cache_k, cache_c, law_sources, filtered, 
             s_par[law_sources + i, 0] = values[in_map[i, 0]]
             for j in range(4):
                 spr_anchor[i, j] = 0.0
-    for i in range(y.shape[0]):
-        y0[i] = y[i]
-    for i in range(f_z.shape[0]):
-        for j in range(f_z.shape[1]):
-            for q in range(2):
-                fz0[i, j, q] = f_z[i, j, q]
+    y0[:] = y
+    fz0[:, :, :] = f_z
     _, status = integrate(y, time, h, sub, 1, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_anchor,
                           m_idx, m_coef, m_ang, m_n, m_tab, m_arm1, m_arm2, m_period, m_damp_mode, m_damp,
                           m_b, m_te, m_fric, m_rotp, m_rotg, s_dof, s_code, s_par, s_cw, s_ct, s_sign,
                           s_state, f_sos, f_z, out_y, out_acc, out_mesh, out_src, raw_y, raw_acc, raw_mesh,
                           raw_src, 1e-3)
     if status == STATUS_DIVERGED:
-        for i in range(y.shape[0]):
-            y[i] = y0[i]
-        for i in range(f_z.shape[0]):
-            for j in range(f_z.shape[1]):
-                for q in range(2):
-                    f_z[i, j, q] = fz0[i, j, q]
+        y[:] = y0
+        f_z[:, :, :] = fz0
         return PORT_DIVERGED
     if not filtered:  # the sensor off: the measured outputs are the raw ones
         out_y[0, :] = raw_y[0, :]
