@@ -23,6 +23,7 @@ what you copy is what is tested.
 
 import argparse
 import os
+import time
 import tempfile
 import warnings
 from pathlib import Path
@@ -39,7 +40,7 @@ from gearcore.fmi.master import KIND_OF, component_parameters, fmu_connections, 
 
 
 def cosimulate(system, fs, duration, fmu_dir=DEFAULT_FMU_DIR, fmu_files=None, gauss_seidel=False,
-               verbose=False):
+               verbose=False, timing=None):
     """Run ``system`` from its FMUs in a plain loop at the communication step 1/``fs``.
 
     Parameters
@@ -57,6 +58,8 @@ def cosimulate(system, fs, duration, fmu_dir=DEFAULT_FMU_DIR, fmu_files=None, ga
         Step the FMUs one after the other, each from the newest outputs (default Jacobi).
     verbose : bool
         Print the FMU of each component and the wiring.
+    timing : dict, optional
+        Filled with the loop's wall and CPU time, s (``loop_s``, ``loop_cpu_s``).
 
     Returns
     -------
@@ -103,23 +106,35 @@ def cosimulate(system, fs, duration, fmu_dir=DEFAULT_FMU_DIR, fmu_files=None, ga
         if verbose:
             for s, sv, d, dv, role in fmu_connections(system):
                 print(f"  {s}.{sv} -> {d}.{dv}  ({role})")
+        # the wires grouped: one getReal per source FMU and one setReal per destination FMU
+        # a step (every FMI call costs the host a few microseconds, a call per wire many more)
+        reads = {}  # source -> its output value references, in order
+        for s, sv, d, dv in wires:
+            if sv not in reads.setdefault(s, []):
+                reads[s].append(sv)
+        writes = {}  # destination -> [(its input vr, (source, position in the source's read))]
+        for s, sv, d, dv in wires:
+            writes.setdefault(d, []).append((dv, (s, reads[s].index(sv))))
         n, h = int(round(duration * fs)), 1.0 / fs
         dte = {m: np.empty(n) for m in system.stages}
+        t0, c0 = time.perf_counter(), time.process_time()
         for k in range(n):
             for m in dte:
                 dte[m][k] = fmus[m].getReal([vr[m]["dte"]])[0]
             if gauss_seidel:
                 for name, fmu in fmus.items():
-                    for s, sv, d, dv in wires:
-                        if d == name:
-                            fmu.setReal([dv], fmus[s].getReal([sv]))
+                    if name in writes:
+                        got = {s: fmus[s].getReal(reads[s]) for s in {src for _, (src, _) in writes[name]}}
+                        fmu.setReal([dv for dv, _ in writes[name]], [got[s][i] for _, (s, i) in writes[name]])
                     fmu.doStep(k * h, h)
             else:
-                values = [(d, dv, fmus[s].getReal([sv])[0]) for s, sv, d, dv in wires]
-                for d, dv, x in values:
-                    fmus[d].setReal([dv], [x])
+                got = {s: fmus[s].getReal(vrs) for s, vrs in reads.items()}
+                for d, pairs in writes.items():
+                    fmus[d].setReal([dv for dv, _ in pairs], [got[s][i] for _, (s, i) in pairs])
                 for fmu in fmus.values():
                     fmu.doStep(k * h, h)
+        if timing is not None:
+            timing.update(loop_s=time.perf_counter() - t0, loop_cpu_s=time.process_time() - c0)
         for fmu in fmus.values():
             fmu.terminate()
             fmu.freeInstance()
@@ -143,14 +158,15 @@ def main(argv=None):
     fs = desc.defaults["sample_rate"]
     build_all(DEFAULT_FMU_DIR)
     own = dict(item.split("=", 1) for item in args.fmu)
+    timing = {}
     _, dte = cosimulate(system, fs, args.duration or desc.defaults["duration"], DEFAULT_FMU_DIR, own,
-                        args.gauss_seidel, verbose=True)
+                        args.gauss_seidel, verbose=True, timing=timing)
     meshes = list(dte)
     n = len(dte[meshes[0]])
     out = Path(f"cosim_{system.name}_{args.scenario}.csv")
     np.savetxt(out, np.column_stack([np.arange(n) / fs, *dte.values()]), delimiter=",", comments="",
                header=",".join(["time_s", *[f"{m}.dte_m" for m in meshes]]))
-    print(f"{n} samples of {', '.join(meshes)} DTE written to {out}")
+    print(f"{n} samples of {', '.join(meshes)} DTE written to {out} ({timing['loop_s']:.2f} s for the loop)")
 
 
 if __name__ == "__main__":
