@@ -7,10 +7,11 @@ Reports, for a sweep of ``--runs`` (default 40) two_stage_spur reference runs of
    worker reaches the dataset;
 2. the sweep end to end with 1 and with 2 workers (:func:`gearcore.dataset.run_sweep`,
    validation, start-up, runs, commits, table and card), and the scaling between them;
-3. the per-run cost inside the sweep, (end to end - fixed cost) / runs with 1 worker,
-   against the same run through ``gearcosim run`` minus that command's start-up (the
-   elapsed time of a ``gearcosim run`` of the same run, less that of a 1-sample run):
-   the sweep's run must cost no more.
+3. the per-run cost inside the sweep, (end to end - fixed cost) / runs with 1 worker, the
+   fixed cost counting the worker's own start-up (imports, the compiled kernels' cache, a
+   1 ms healthy run), against the same runs through ``gearcosim run`` less that command's
+   start-up (the elapsed time of a ``gearcosim run`` of a 1 ms healthy run): the sweep's
+   run must cost no more.
 
 Run: ``PYTHONPATH=. python benchmarks/bench_sweep.py [--runs 40] [--duration 0.1]``.  The
 other engineers' processes share the 2 cores: figures vary by some percent between runs.
@@ -51,9 +52,9 @@ def _load() -> str:
     return "load average %.2f %.2f %.2f" % os.getloadavg()
 
 
-def _cli_run(tmp: Path, duration: float, torque: float) -> float:
+def _cli_run(tmp: Path, duration: float, torque: float, scenario: str) -> float:
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "gearcore", "run", "two_stage_spur", "--scenario", "chipped",
+    subprocess.run([sys.executable, "-m", "gearcore", "run", "two_stage_spur", "--scenario", scenario,
                     "--duration", repr(duration), "--set", f"load.torque_N_m={torque}",
                     "--out", str(tmp / "cli.csv")], check=True, stderr=subprocess.DEVNULL,
                    stdout=subprocess.DEVNULL, env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[1])})
@@ -68,16 +69,23 @@ def main() -> None:
     tmp = Path(tempfile.mkdtemp(prefix="bench_sweep_"))
     print(f"{args.runs}-run sweep of {args.duration:g} s two_stage_spur runs; {_load()}")
 
+    def warm():  # what every process pays once: imports, the compiled kernels' cache, a system
+        from gearcore.scenario import run_scenario
+        run_scenario(Path(__file__).resolve().parents[1] / "system_models" / "two_stage_spur", "healthy",
+                     duration=0.001)
+
     starts = []
     for _ in range(2):
         t0 = time.perf_counter()
         client, cluster = make_client(workers=1)
         check_workers_reach(client, tmp)
+        client.run(warm)
         starts.append(time.perf_counter() - t0)
         client.close()
         cluster.close()
     fixed = min(starts)
-    print(f"  fixed cost: cluster start-up and reach check, 1 worker  {fixed:6.2f} s")
+    print(f"  fixed cost: cluster start-up, reach check and the worker's start-up (imports, a 1 ms run) "
+          f"{fixed:6.2f} s")
 
     ends = {}
     for n in (1, 2):
@@ -90,10 +98,11 @@ def main() -> None:
     print(f"  scaling: 2 workers {ends[1] / ends[2]:.2f} x the throughput of 1")
     per_run = (ends[1] - fixed) / args.runs
 
-    cli_full = min(_cli_run(tmp, args.duration, 20.0) for _ in range(2))
-    cli_start = min(_cli_run(tmp, 1.0 / 25600.0, 20.0) for _ in range(2))
+    # the sweep's runs are half healthy, half chipped: so is the command's, each the best of 2
+    cli_full = sum(min(_cli_run(tmp, args.duration, 20.0, sc) for _ in range(2)) for sc in ("healthy", "chipped")) / 2
+    cli_start = min(_cli_run(tmp, 0.001, 20.0, "healthy") for _ in range(2))
     cli = cli_full - cli_start
-    print(f"  gearcosim run of one such run {cli_full:6.2f} s, of a 1-sample run (start-up) "
+    print(f"  gearcosim run of one such run {cli_full:6.2f} s, of a 1 ms healthy run (start-up) "
           f"{cli_start:6.2f} s: the run itself {cli * 1e3:7.1f} ms")
     print(f"  per run inside the sweep, 1 worker (end to end - fixed) / runs: {per_run * 1e3:7.1f} ms "
           f"= {per_run / cli:.2f} x the run through gearcosim run (target <= 1)")

@@ -123,16 +123,19 @@ class Distribution:
         an integer in [low, high] inclusive.
     values : tuple
         (low, high) for the ranges, the choices for ``choice``.
+    section : str
+        The sweep file's table it comes from (``random`` or ``variability``), for messages.
     """
 
     key: str
     kind: str
     values: tuple
+    section: str = field(default="random", compare=False)
 
     def __post_init__(self):
-        where = f"random.params.{self.key}.{self.kind}"
+        where = f"{self.section}.params.{self.key}.{self.kind}"
         if self.kind not in DISTRIBUTIONS:
-            raise ParameterError(f"random.params.{self.key}", self.kind,
+            raise ParameterError(f"{self.section}.params.{self.key}", self.kind,
                                  f"unknown distribution; allowed: {', '.join(DISTRIBUTIONS)}")
         v = self.values
         if self.kind == "choice":
@@ -682,20 +685,10 @@ def parse_sweep(data: dict, base_dir=".", text: str = "", path=None) -> SweepSpe
     for k in rnd:
         if k not in ("count", "seed", "params"):
             raise ParameterError(f"random.{k}", rnd[k], "unknown key; allowed: count, params, seed")
-    draws = []
     params = rnd.get("params", {})
     if not isinstance(params, dict):
         raise ParameterError("random.params", params, "must be a table of key = { distribution = ... }")
-    for k, spec in params.items():
-        _check_key("random.params", k)
-        if not isinstance(spec, dict) or len(spec) != 1:
-            raise ParameterError(f"random.params.{k}", spec,
-                                 f"must be one distribution, e.g. {{ uniform = [low, high] }}; "
-                                 f"allowed: {', '.join(DISTRIBUTIONS)}")
-        (kind, vals), = spec.items()
-        if not isinstance(vals, list):
-            raise ParameterError(f"random.params.{k}.{kind}", vals, "must be a list")
-        draws.append(Distribution(k, kind, tuple(vals)))
+    draws = _distributions(params, "random")
     if rnd and not params:
         raise ParameterError("random.params", None, "missing: the drawn parameters")
     seed = rnd.get("seed", 0)
@@ -765,6 +758,22 @@ def _snr_levels(v):
     return v
 
 
+def _distributions(params: dict, where: str) -> list:
+    """The :class:`Distribution` s of a ``params`` table of the ``where`` section."""
+    draws = []
+    for k, spec in params.items():
+        _check_key(f"{where}.params", k)
+        if not isinstance(spec, dict) or len(spec) != 1:
+            raise ParameterError(f"{where}.params.{k}", spec,
+                                 f"must be one distribution, e.g. {{ uniform = [low, high] }}; "
+                                 f"allowed: {', '.join(DISTRIBUTIONS)}")
+        (kind, vals), = spec.items()
+        if not isinstance(vals, list):
+            raise ParameterError(f"{where}.params.{k}.{kind}", vals, "must be a list")
+        draws.append(Distribution(k, kind, tuple(vals), where))
+    return draws
+
+
 def _parse_draws(table, where: str):
     """``[variability]``: ``seed`` and ``params`` of per-run draws -> (distributions, seed)."""
     if table is None:
@@ -777,19 +786,9 @@ def _parse_draws(table, where: str):
     params = table.get("params", {})
     if not isinstance(params, dict) or not params:
         raise ParameterError(f"{where}.params", params, "must be a table of key = { distribution = ... }")
-    draws = []
-    for k, spec in params.items():
-        _check_key(f"{where}.params", k)
-        if k == "scenario":
-            raise ParameterError(f"{where}.params", k, "the scenario is a condition, not a variability")
-        if not isinstance(spec, dict) or len(spec) != 1:
-            raise ParameterError(f"{where}.params.{k}", spec,
-                                 f"must be one distribution, e.g. {{ uniform = [low, high] }}; "
-                                 f"allowed: {', '.join(DISTRIBUTIONS)}")
-        (kind, vals), = spec.items()
-        if not isinstance(vals, list):
-            raise ParameterError(f"{where}.params.{k}.{kind}", vals, "must be a list")
-        draws.append(Distribution(k, kind, tuple(vals)))
+    if "scenario" in params:
+        raise ParameterError(f"{where}.params", "scenario", "the scenario is a condition, not a variability")
+    draws = _distributions(params, where)
     seed = table.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ParameterError(f"{where}.seed", seed, "must be an integer >= 0")

@@ -138,8 +138,12 @@ def test_worker_and_client_killed_then_resumed(tmp_path, cluster):
     a.communicate(timeout=30)
     before = recorded()
     assert 3 <= len(before) < RUNS, before
-    ds = open_dataset(out)  # consistent as left by the killed client
-    assert sorted(ds.runs["run_id"]) == sorted(before)
+    # consistent as the killed client left it, read by plain pandas (a kill inside a commit's
+    # renames, a window of microseconds, would leave staged records: not here)
+    import pandas as pd
+
+    assert sorted(pd.read_parquet(out / "runs.parquet")["run_id"]) == sorted(before)
+    assert not list((out / "records").glob(".*"))
 
     b = client("B")
     _, err = b.communicate(timeout=120)

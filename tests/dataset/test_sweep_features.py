@@ -156,6 +156,8 @@ def test_dataset_card_and_matlab_export(features, tmp_path):
     ("[noise]\nsnr_dB = { start = 10.0, stop = 0.0, step = 5.0 }", "noise.snr_dB"),
     ("[split]\ntrain = 0.9", "split"),
     ("[transfer]\nmodes = 0", "transfer.modes"),
+    ("[variability]\nparams = { \"load.torque_N_m\" = { uniform = [2.0, 1.0] } }",
+     "variability.params.load.torque_N_m.uniform"),
 ])
 def test_bad_new_keys_name_themselves(sweep_file, text, key):
     head, _, tail = text.partition("\n")

@@ -244,6 +244,9 @@ def test_sigterm_leaves_a_consistent_dataset(tmp_path, sweep_file, client):
     ds = open_dataset(out)
     recs = sorted(p.stem for p in (out / "records").glob("*.json"))
     assert 2 <= len(recs) and sorted(ds.runs["run_id"]) == recs
+    import pandas as pd  # the table on disk itself, no repair by open_dataset
+
+    assert sorted(pd.read_parquet(out / "runs.parquet")["run_id"]) == recs
     assert not list(out.rglob("*.tmp"))
     spec = load_sweep(path)
     s = run_sweep(spec, out, client=client, progress=False)
