@@ -18,7 +18,7 @@ from gearcore.dataset import load_sweep, open_dataset
 from gearcore.errors import ParameterError
 
 ROOT = Path(__file__).resolve().parents[2]
-RUNS = 6
+RUNS = 8
 SWEEP = f"""
 [sweep]
 name = "cluster"
@@ -110,7 +110,9 @@ def test_worker_and_client_killed_then_resumed(tmp_path, cluster):
     (client_dir / "client.py").write_text(textwrap.dedent(CLIENT))
     spec = load_sweep(client_dir / "sweep.toml")
     ids = [r.run_id for r in spec.runs()]
-    victim = ids[0]
+    # a run submitted late: its worker has finished runs before it, which a client holding
+    # every future made the scheduler compute again once that worker died
+    victim = ids[3]
     log = tmp_path / "computed.log"
     log.write_text("")
     out = client_dir / "ds"
@@ -133,11 +135,11 @@ def test_worker_and_client_killed_then_resumed(tmp_path, cluster):
           "the victim worker's finished runs to be stored")
     victim_worker.send_signal(signal.SIGKILL)
     victim_worker.wait(timeout=30)
-    _wait(lambda: len(recorded()) >= 3, "three records after the worker's death")
+    _wait(lambda: len(recorded()) >= 5, "five records after the worker's death")
     a.send_signal(signal.SIGKILL)
     a.communicate(timeout=30)
     before = recorded()
-    assert 3 <= len(before) < RUNS, before
+    assert 5 <= len(before) < RUNS, before
     # consistent as the killed client left it, read by plain pandas (a kill inside a commit's
     # renames, a window of microseconds, would leave staged records: not here)
     import pandas as pd
