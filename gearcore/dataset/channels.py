@@ -146,7 +146,9 @@ def stiffness_severity(system, system_dir: str, system_hash: str, scenario: str,
     """
     from ..dynamics.components import GearStage
 
-    healthy = _healthy_tables(str(system_dir), system_hash, scenario, tuple(set_texts))
+    # the fault overrides do not change the healthy stage: one cache entry per operating point
+    healthy = _healthy_tables(str(system_dir), system_hash, scenario,
+                              tuple(t for t in set_texts if not t.strip().startswith("fault[")))
     out = {"severity.mean_stiffness_drop": 0.0, "severity.min_stiffness_drop": 0.0}
     for n, c in system.components.items():
         if not isinstance(c, GearStage) or not c.stiffness.faults:

@@ -231,3 +231,25 @@ def test_a_full_disk_stops_with_one_line_and_a_rerun_resumes(tmp_path, sweep_fil
     s = run_sweep(load_sweep(path), out, client=client, progress=False)
     assert (s.skipped, s.computed, s.failed) == (len(kept), 4 - len(kept), 0)
     assert len(list((out / "records").glob("*.json"))) == 4
+
+
+def test_a_reported_run_without_its_signals_on_the_clients_disk_is_failed(tmp_path, sweep_file):
+    # a worker that wrote into its own folder of that name reported "ok": the client must
+    # not count it done
+    from gearcore.dataset.run import _confirmed
+
+    spec = load_sweep(sweep_file("""
+        [sweep]
+        system = "two_stage_spur"
+        duration_s = 0.01
+        [grid]
+        "load.torque_N_m" = [20.0]
+        """))
+    (run,) = spec.runs()
+    rec = _confirmed({"run_id": run.run_id, "status": "ok", "worker": "tcp://10.0.0.9:1"}, run, tmp_path)
+    assert rec["status"] == "failed"
+    assert "does not share the dataset folder" in rec["message"] and "tcp://10.0.0.9:1" in rec["message"]
+    (tmp_path / "signals").mkdir()
+    (tmp_path / "signals" / f"{run.run_id}.parquet").write_bytes(b"")
+    ok = {"run_id": run.run_id, "status": "ok", "worker": "w"}
+    assert _confirmed(ok, run, tmp_path) is ok
