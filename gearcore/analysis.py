@@ -96,6 +96,9 @@ class MeshSignature:
         within half a bin; a sideband with no line of its own, or one already reported in
         another mesh's table, reads 0 and says where its window's peak belongs
         (:func:`name_lines`).
+    raw_sidebands : list
+        The rows as read in each window before that check (the spectrum's values there,
+        whoever's line they are).
     """
 
     mesh: str
@@ -109,6 +112,7 @@ class MeshSignature:
     resolution_Hz: float = 0.0
     indicator_floors: dict = field(default_factory=dict)
     names: dict = field(default_factory=dict)
+    raw_sidebands: list = field(default_factory=list)
 
     def floor_dB(self, order: int) -> float:
         """Floor of the sidebands of order ``order``, dB re their mesh line (0 for the line)."""
@@ -296,7 +300,7 @@ def name_lines(sigs: list, meshes: dict, resolution_Hz: float, fs: float) -> lis
                 continue
             names[(r.harmonic, r.order)] = [own] + families(r.frequency_Hz, i, m.shaft_frequency_Hz)
             rows.append(r)
-        out.append(replace(m, sidebands=rows, names=names))
+        out.append(replace(m, sidebands=rows, names=names, raw_sidebands=list(m.sidebands)))
     return out
 
 

@@ -98,7 +98,9 @@ def _broken_tooth_signature(substeps: int):
     r.info.update({"default_signal": desc.defaults["signal"], "settle_s": desc.defaults["settle"],
                    "meshes": mesh_kinematics(model)})
     sig = {m.mesh: m for m in result_signature(r).meshes}
-    lines = {(row.harmonic, row.order): row.level_dB for row in sig["stage1"].sidebands}
+    # the spectrum's values in the sideband windows, whether or not the line there is the
+    # sideband's own (the analysis reads 0 for those): this checks the spectrum converges
+    lines = {(row.harmonic, row.order): row.level_dB for row in sig["stage1"].raw_sidebands}
     return lines, sig["stage2"].indicators["fm4"]
 
 
