@@ -156,6 +156,8 @@ def test_dataset_card_and_matlab_export(features, tmp_path):
     ("[noise]\nsnr_dB = { start = 10.0, stop = 0.0, step = 5.0 }", "noise.snr_dB"),
     ("[split]\ntrain = 0.9", "split"),
     ("[transfer]\nmodes = 0", "transfer.modes"),
+    ("[variability]\nparams = { \"load.torque_N_m\" = { uniform = [2.0, 1.0] } }",
+     "variability.params.load.torque_N_m.uniform"),
 ])
 def test_bad_new_keys_name_themselves(sweep_file, text, key):
     head, _, tail = text.partition("\n")
@@ -229,3 +231,25 @@ def test_a_full_disk_stops_with_one_line_and_a_rerun_resumes(tmp_path, sweep_fil
     s = run_sweep(load_sweep(path), out, client=client, progress=False)
     assert (s.skipped, s.computed, s.failed) == (len(kept), 4 - len(kept), 0)
     assert len(list((out / "records").glob("*.json"))) == 4
+
+
+def test_a_reported_run_without_its_signals_on_the_clients_disk_is_failed(tmp_path, sweep_file):
+    # a worker that wrote into its own folder of that name reported "ok": the client must
+    # not count it done
+    from gearcore.dataset.run import _confirmed
+
+    spec = load_sweep(sweep_file("""
+        [sweep]
+        system = "two_stage_spur"
+        duration_s = 0.01
+        [grid]
+        "load.torque_N_m" = [20.0]
+        """))
+    (run,) = spec.runs()
+    rec = _confirmed({"run_id": run.run_id, "status": "ok", "worker": "tcp://10.0.0.9:1"}, run, tmp_path)
+    assert rec["status"] == "failed"
+    assert "does not share the dataset folder" in rec["message"] and "tcp://10.0.0.9:1" in rec["message"]
+    (tmp_path / "signals").mkdir()
+    (tmp_path / "signals" / f"{run.run_id}.parquet").write_bytes(b"")
+    ok = {"run_id": run.run_id, "status": "ok", "worker": "w"}
+    assert _confirmed(ok, run, tmp_path) is ok
