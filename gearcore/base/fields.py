@@ -310,7 +310,7 @@ def check_number(name: str, value, unit: str = "", *, min: float | None = None,
                  max: float | None = None, min_open: bool = False, max_open: bool = False,
                  integer: bool = False, allow_inf: bool = False):
     """The one number check of gearcore: ``value`` as a float (an int if ``integer``), or a
-    :class:`~gearcore.errors.ParameterError` "name = value: must be ...".
+    :class:`~gearcore.base.errors.ParameterError` "name = value: must be ...".
 
     For a number that is not a declared parameter (a function argument, a command-line
     option); a parameter is checked by its :class:`Field`.  The rules are the fields': a
@@ -323,7 +323,7 @@ def check_number(name: str, value, unit: str = "", *, min: float | None = None,
     >>> check_number("--duration", -1.0, "s", min=0.0, min_open=True)
     Traceback (most recent call last):
     ...
-    gearcore.errors.ParameterError: --duration = -1.0: must be a number > 0 s
+    gearcore.base.errors.ParameterError: --duration = -1.0: must be a number > 0 s
     """
     fld = Field(name, unit or "1", "", type="Integer" if integer else "Real", min=min, max=max,
                 min_open=min_open, max_open=max_open, allow_inf=allow_inf)

@@ -52,7 +52,7 @@ COMPONENT_KEYS = {
     "GearStage": {"type": None, **_keys(*GearStage.FIELDS), "pair": None, "material": None,
                   "stiffness": None},
 }
-#: The ``[system]`` table: the operating speed and the run defaults (gearcore.fields).
+#: The ``[system]`` table: the operating speed and the run defaults (gearcore.base.fields).
 SYSTEM_FIELDS = (
     Field("name", "1", "title of the system (default: its folder's name)", type="String",
           default=None, fmu=""),

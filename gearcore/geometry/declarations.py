@@ -1,4 +1,4 @@
-"""The ranges of the gear geometry, declared once (gearcore.fields).
+"""The ranges of the gear geometry, declared once (gearcore.base.fields).
 
 The geometry classes check their parameters against these declarations, and the pair table
 of specification files, system files and the GearMesh FMU

@@ -178,6 +178,6 @@ FEM_FIELDS = (
           key="patch_half_width_mm", min=0.0, min_open=True, none_as=0.0, fmu=""),
 )
 
-#: Every key of a ``[stiffness]`` table, declared (gearcore.spec reads them from here).
+#: Every key of a ``[stiffness]`` table, declared (gearcore.stiffness.spec reads them from here).
 STIFFNESS_FIELDS = (SLICES, POINTS_PER_MESH, MESH_PERIODS, SMOOTHING_SIGMA, METHOD, FOUNDATION,
                     *FEM_FIELDS)

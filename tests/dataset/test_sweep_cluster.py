@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from gearcore.dataset import load_sweep, open_dataset
-from gearcore.errors import ParameterError
+from gearcore.base.errors import ParameterError
 
 ROOT = Path(__file__).resolve().parents[2]
 RUNS = 8

@@ -19,7 +19,7 @@ from gearcore.dataset import export_mat, load_sweep, open_dataset, run_sweep
 from gearcore.dataset.channels import apply_transfer, shaft_channels
 from gearcore.dataset.run import add_noise, simulate
 from gearcore.dataset.store import read_signal_metadata, signals_path
-from gearcore.errors import ParameterError
+from gearcore.base.errors import ParameterError
 
 ROOT = Path(__file__).resolve().parents[2]
 ACC = "stage2.pinion.y_acceleration_m_per_s2"
@@ -191,7 +191,7 @@ def test_snr_range_is_an_axis(sweep_file):
 FULL_DISK = """
 import errno, sys
 from gearcore.dataset import store
-from gearcore.cli import main
+from gearcore.app.cli import main
 
 calls = [0]
 real = store.write_table
