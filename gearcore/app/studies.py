@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model_fields import POINTS_PER_MESH
+from ..stiffness.model_fields import POINTS_PER_MESH
 
 MM = 1e-3
 
