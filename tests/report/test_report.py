@@ -32,6 +32,12 @@ def runs(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
+def view(runs):
+    return ReportData.build(SimulationResult.from_csv(runs / "chipped.csv"),
+                            SimulationResult.from_csv(runs / "healthy.csv"))
+
+
+@pytest.fixture(scope="module")
 def page(runs):
     out = runs / "report.html"
     assert main(["report", str(runs / "chipped.csv"), "--baseline", str(runs / "healthy.csv"),
@@ -70,9 +76,7 @@ def test_page_is_self_contained_and_complete(page):
     assert "m/s²" in text and "µm" in text and "m_per_s2</td>" not in text
 
 
-def test_table_flags_the_fault(runs):
-    view = ReportData.build(SimulationResult.from_csv(runs / "chipped.csv"),
-                            SimulationResult.from_csv(runs / "healthy.csv"))
+def test_table_flags_the_fault(view):
     rows = {r["name"]: r for r in view.table()}
     fm4 = rows["FM4: kurtosis of the difference signal (about 3 healthy)"]
     assert fm4["ratio"] > 5 and fm4["flag"]
@@ -88,12 +92,6 @@ def test_table_flags_the_fault(runs):
     assert lo - 2.0 <= peak <= hi + 2.0
     # the tooth passes are once per revolution of the stage-2 pinion (13.997 Hz)
     assert np.allclose(np.diff(view.passes), 1 / view.fr, rtol=2e-3)
-
-
-@pytest.fixture(scope="module")
-def view(runs):
-    return ReportData.build(SimulationResult.from_csv(runs / "chipped.csv"),
-                            SimulationResult.from_csv(runs / "healthy.csv"))
 
 
 def test_at_a_glance_bullets_name_their_mesh(view):
