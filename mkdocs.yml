@@ -7,6 +7,7 @@ theme:
   name: readthedocs
 nav:
   - Home: index.md
+  - Installation: install.md
   - Commands: usage.md
   - Mesh stiffness: stiffness.md
   - Gearbox dynamics: dynamics.md
@@ -18,6 +19,7 @@ nav:
   - Examples: examples.md
   - Validation: validation.md
   - Architecture: architecture.md
+  - Development: development.md
   - API reference: api.md
 markdown_extensions:
   - tables
