@@ -119,6 +119,27 @@ def cycles(edges: dict) -> list:
     return loops
 
 
+def missing_imports(root: Path = PACKAGE, others=()) -> list:
+    """Every import of a gearcore module that no file provides (a lazy import inside a
+    function fails only when it runs, so a module moved without its callers shows here)."""
+    files = {module_name(p) for p in sorted(root.rglob("*.py"))}
+    bad = []
+    for path in [*sorted(root.rglob("*.py")), *others]:
+        if "slaves" in path.parts:  # package data: imported inside the FMU, by its own names
+            continue
+        for line, target in imports(path, files):
+            if target not in files:
+                bad.append(f"{path.relative_to(REPO)}:{line}: imports {target}, which no file provides")
+    return bad
+
+
+def test_every_imported_gearcore_module_exists():
+    others = [p for d in ("tests", "benchmarks", "examples", "system_models")
+              for p in sorted((REPO / d).rglob("*.py"))]
+    bad = missing_imports(others=others)
+    assert not bad, "imports of modules that do not exist:\n" + "\n".join(bad)
+
+
 def test_every_module_has_a_layer():
     for name in graph():
         layer_of(name)

@@ -442,7 +442,7 @@ def _cmd_sweep(args) -> int:
     print(f"{spec.name}: {res.total} runs, {res.skipped} already done, {res.computed} computed "
           f"({res.failed} failed) in {res.wall_time_s:.1f} s; dataset {res.path}")
     if args.mat:
-        from .dataset import export_mat
+        from ..dataset import export_mat
 
         print(f"MATLAB file {export_mat(res.path, args.mat)}")
     if res.failed:

@@ -131,7 +131,7 @@ def fault_labels(faults: list) -> dict:
            "fault_component": faults[0].get("component") if faults else None,
            "fault_gear": faults[0].get("gear") if faults else None,
            "fault_tooth": faults[0].get("tooth") if faults else None}
-    from ..fields import REQUIRED
+    from ..base.fields import REQUIRED
     from ..stiffness.faults import FAULT_TYPES
 
     for i, f in enumerate(faults):
