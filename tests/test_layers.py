@@ -130,6 +130,13 @@ def missing_imports(root: Path = PACKAGE, others=()) -> list:
         for line, target in imports(path, files):
             if target not in files:
                 bad.append(f"{path.relative_to(REPO)}:{line}: imports {target}, which no file provides")
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            # the package root holds only __version__: any other name from it is a lost module
+            if isinstance(node, ast.ImportFrom) and node.module == "gearcore" and not node.level:
+                for alias in node.names:
+                    if alias.name != "__version__" and f"gearcore.{alias.name}" not in files:
+                        bad.append(f"{path.relative_to(REPO)}:{node.lineno}: imports gearcore.{alias.name}, "
+                                   "which no file provides")
     return bad
 
 

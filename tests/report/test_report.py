@@ -124,7 +124,7 @@ def _label_boxes(fig):
 def test_figure_labels_do_not_overlap(view, key):
     import matplotlib.pyplot as plt
 
-    from gearcore import plotting
+    from gearcore.app import plotting
     from gearcore.app.report import FIGURES as REPORT_FIGURES
 
     fn = dict((k, f) for k, f, _ in REPORT_FIGURES)[key]
