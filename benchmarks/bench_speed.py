@@ -159,7 +159,7 @@ def breakdown(system, chunks: int = 20, steps: int = 100) -> dict:
     for name in cs.bodies:
         s = slaves[name]
         s.do_step = timer(s.do_step, acc[name], 0)  # pythonfmu looks the method up on the instance
-        s._fast = {h: (f[0], timer(f[1], acc[name], 2), f[2], f[3]) for h, f in s._fast.items()}
+        s._fast = {h: (f[0], timer(f[1], acc[name], 2), *f[2:]) for h, f in s._fast.items()}
     cs._steppers = [(inst, timer(do_step, acc[inst.name], 1), comp) for inst, do_step, comp in cs._steppers]
     best = {}
     for _ in range(chunks):

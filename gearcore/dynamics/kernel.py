@@ -585,3 +585,89 @@ def port_step(values, in_map, out_map, cache_k, cache_c, law_sources, filtered, 
         if not math.isfinite(x):
             bad = True
     return PORT_NONFINITE if bad else PORT_OK
+
+
+# --- port_step behind one array of addresses ----------------------------------------------
+# numba unboxes every array argument of a call from Python (about 0.1 us each): port_step's
+# 46 arrays cost a body FMU's step about as much as its RK4 sub-steps.  port_step_packed
+# takes them as one int64 array of (address, shape) rows, made once per armed step by
+# pack_port_arrays, and rebuilds each as a view of the same memory, so the compiled call
+# unboxes one array; the arithmetic is port_step's, on the same arrays.
+
+@nb.extending.intrinsic
+def _address(typingctx, addr):
+    """The integer ``addr`` as a void pointer (for nb.carray)."""
+    from numba.core import cgutils, types
+
+    def codegen(context, builder, sig, args):
+        return builder.inttoptr(args[0], cgutils.voidptr_t)
+
+    return types.voidptr(types.int64), codegen
+
+
+#: (dtype, ndim) of port_step's array arguments, in its order, its scalars left out.
+PORT_ARRAYS = ((np.float64, 1), (np.int64, 2), (np.int64, 2), (np.float64, 1), (np.float64, 1), (np.float64, 1),
+               (np.float64, 1), (np.int64, 1), (np.int64, 1), (np.float64, 1), (np.float64, 1),
+               (np.float64, 2), (np.int64, 2), (np.float64, 2), (np.int64, 1), (np.int64, 1),
+               (np.float64, 2), (np.float64, 2), (np.float64, 2), (np.float64, 1), (np.int64, 1),
+               (np.float64, 1), (np.float64, 1), (np.float64, 2), (np.float64, 1), (np.int64, 1),
+               (np.int64, 1), (np.int64, 1), (np.int64, 1), (np.float64, 2), (np.float64, 2),
+               (np.float64, 2), (np.float64, 1), (np.int64, 1), (np.float64, 2), (np.float64, 3),
+               (np.float64, 2), (np.float64, 2), (np.float64, 3), (np.float64, 2), (np.float64, 2),
+               (np.float64, 2), (np.float64, 3), (np.float64, 2), (np.float64, 1), (np.float64, 3))
+
+
+def pack_port_arrays(arrays):
+    """The rows port_step_packed reads ``arrays`` (port_step's array arguments, in its order)
+    from, or None when one is not the C-contiguous array PORT_ARRAYS expects.
+
+    The rows hold addresses: the caller keeps ``arrays`` alive as long as it uses them.
+    """
+    if len(arrays) != len(PORT_ARRAYS):
+        return None
+    rows = np.zeros((len(arrays), 4), dtype=np.int64)
+    for r, (a, (dtype, ndim)) in enumerate(zip(arrays, PORT_ARRAYS)):
+        if not (isinstance(a, np.ndarray) and a.dtype == dtype and a.ndim == ndim and a.flags.c_contiguous
+                and a.flags.aligned):
+            return None
+        rows[r, 0] = a.ctypes.data
+        rows[r, 1:1 + ndim] = a.shape
+    return rows
+
+
+@nb.njit(**_JIT)
+def _f1(p, r):
+    return nb.carray(_address(p[r, 0]), (p[r, 1],), np.float64)
+
+
+@nb.njit(**_JIT)
+def _f2(p, r):
+    return nb.carray(_address(p[r, 0]), (p[r, 1], p[r, 2]), np.float64)
+
+
+@nb.njit(**_JIT)
+def _f3(p, r):
+    return nb.carray(_address(p[r, 0]), (p[r, 1], p[r, 2], p[r, 3]), np.float64)
+
+
+@nb.njit(**_JIT)
+def _i1(p, r):
+    return nb.carray(_address(p[r, 0]), (p[r, 1],), np.int64)
+
+
+@nb.njit(**_JIT)
+def _i2(p, r):
+    return nb.carray(_address(p[r, 0]), (p[r, 1], p[r, 2]), np.int64)
+
+
+@nb.njit(**_JIT)
+def port_step_packed(p, law_sources, filtered, time, step, h, sub, n):
+    """:func:`port_step` on the arrays of ``p`` (rows of :func:`pack_port_arrays`)."""
+    return port_step(_f1(p, 0), _i2(p, 1), _i2(p, 2), _f1(p, 3), _f1(p, 4), law_sources, filtered,
+                     _f1(p, 5), time, step, h, sub, n, _f1(p, 6), _i1(p, 7), _i1(p, 8), _f1(p, 9),
+                     _f1(p, 10), _f2(p, 11), _i2(p, 12), _f2(p, 13), _i1(p, 14), _i1(p, 15),
+                     _f2(p, 16), _f2(p, 17), _f2(p, 18), _f1(p, 19), _i1(p, 20), _f1(p, 21),
+                     _f1(p, 22), _f2(p, 23), _f1(p, 24), _i1(p, 25), _i1(p, 26), _i1(p, 27),
+                     _i1(p, 28), _f2(p, 29), _f2(p, 30), _f2(p, 31), _f1(p, 32), _i1(p, 33),
+                     _f2(p, 34), _f3(p, 35), _f2(p, 36), _f2(p, 37), _f3(p, 38), _f2(p, 39),
+                     _f2(p, 40), _f2(p, 41), _f3(p, 42), _f2(p, 43), _f1(p, 44), _f3(p, 45))

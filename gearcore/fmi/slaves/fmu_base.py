@@ -727,15 +727,23 @@ class GearcoreSlave(Fmi2Slave):
         args = (sh.array, in_map, out_map, kr.spr_k[:n].copy(), kr.spr_c[:n].copy(), m.law_sources,
                 bool(m.sensor_cutoff), m.y, m.time, step, step / sub, sub, *kr._args, *m._sensor.view(0),
                 *m._rec.view(0), np.empty_like(m.y), np.empty_like(kr.f_z))
-        return (step, K.port_step, args, m)
+        # the arrays as one argument (kernel.port_step_packed): numba then unboxes one array
+        # a call instead of 46; ``args`` keeps the memory its addresses point to alive
+        packed = K.pack_port_arrays([a for a in args if isinstance(a, np.ndarray)])
+        if packed is not None:
+            return (step, K.port_step_packed, (packed, args[5], args[6], step, step / sub, sub, kr.n), m, args)
+        return (step, K.port_step, args, m, None)
 
     def _fast_step(self, fast):
         """The fast step; None when the Python path must take it (nothing has changed)."""
         from gearcore.dynamics.kernel import PORT_CHANGED, PORT_NONFINITE, PORT_OK
 
-        step, port_step, args, m = fast
-        args = args[:8] + (m.time,) + args[9:]
-        code = port_step(*args)
+        step, port_step, args, m, arrays = fast
+        if arrays is not None:
+            p, law_sources, filtered, step, h, sub, n = args
+            code = port_step(p, law_sources, filtered, m.time, step, h, sub, n)
+        else:
+            code = port_step(*(args[:8] + (m.time,) + args[9:]))
         if code == PORT_OK:
             m.time += step
             return True
