@@ -4,8 +4,9 @@
     python system_models/cosim_fmpy.py system_models/two_stage_spur chipped
 
 The loop below uses FMPy's documented low-level API only (FMU2Slave: instantiate,
-setupExperiment, enterInitializationMode, set*, exitInitializationMode, getReal, setReal,
-doStep, terminate, freeInstance).  gearcore gives it three lists of data, the same the SSP
+setupExperiment, enterInitializationMode, set*, exitInitializationMode, doStep, terminate,
+freeInstance, and in the loop the FMI functions fmi2GetReal and fmi2SetReal on arrays made
+once).  gearcore gives it three lists of data, the same the SSP
 and OSP exports write: each component's FMU start values at the operating point
 (component_parameters), the connected inputs' values at t = 0 (initial_inputs) and the
 connections (fmu_connections, with their role: "far" = the motion of the body across a
@@ -30,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2ValueReference
 
 from gearcore.dynamics.description import load_description
 from gearcore.dynamics.kernel import SENSOR_CUTOFF_RATIO
@@ -108,29 +109,52 @@ def cosimulate(system, fs, duration, fmu_dir=DEFAULT_FMU_DIR, fmu_files=None, ga
                 print(f"  {s}.{sv} -> {d}.{dv}  ({role})")
         # the wires grouped: one getReal per source FMU and one setReal per destination FMU
         # a step (every FMI call costs the host a few microseconds, a call per wire many more)
-        reads = {}  # source -> its output value references, in order
+        reads = {}  # source -> its output value references, in order (the DTE first for a mesh)
+        for m in system.stages:
+            reads[m] = [vr[m]["dte"]]
         for s, sv, d, dv in wires:
             if sv not in reads.setdefault(s, []):
                 reads[s].append(sv)
-        writes = {}  # destination -> [(its input vr, (source, position in the source's read))]
-        for s, sv, d, dv in wires:
-            writes.setdefault(d, []).append((dv, (s, reads[s].index(sv))))
+        # FMPy's getReal/setReal build their ctypes arrays anew at every call; a loop that
+        # makes a million calls a simulated second keeps them and calls FMPy's fmi2GetReal /
+        # fmi2SetReal (the FMI functions, status checked by FMPy) on them
+        got = {s: ((fmi2ValueReference * len(v))(*v), len(v), (fmi2Real * len(v))()) for s, v in reads.items()}
+        writes = {}  # destination -> (its input vrs, count, values, [(source, position in its read)])
+        for d in dict.fromkeys(d for _, _, d, _ in wires):
+            pairs = [(dv, (s, reads[s].index(sv))) for s, sv, dd, dv in wires if dd == d]
+            writes[d] = ((fmi2ValueReference * len(pairs))(*[dv for dv, _ in pairs]), len(pairs),
+                         (fmi2Real * len(pairs))(), [src for _, src in pairs])
+
+        def read(s):
+            fmus[s].fmi2GetReal(fmus[s].component, *got[s])
+
+        def write(d):
+            vrs, count, values, srcs = writes[d]
+            for j, (s, i) in enumerate(srcs):
+                values[j] = got[s][2][i]
+            fmus[d].fmi2SetReal(fmus[d].component, vrs, count, values)
+
         n, h = int(round(duration * fs)), 1.0 / fs
         dte = {m: np.empty(n) for m in system.stages}
         t0, c0 = time.perf_counter(), time.process_time()
         for k in range(n):
-            for m in dte:
-                dte[m][k] = fmus[m].getReal([vr[m]["dte"]])[0]
             if gauss_seidel:
+                for m in dte:
+                    read(m)
+                    dte[m][k] = got[m][2][0]
                 for name, fmu in fmus.items():
                     if name in writes:
-                        got = {s: fmus[s].getReal(reads[s]) for s in {src for _, (src, _) in writes[name]}}
-                        fmu.setReal([dv for dv, _ in writes[name]], [got[s][i] for _, (s, i) in writes[name]])
+                        for s in dict.fromkeys(src for src, _ in writes[name][3]):
+                            read(s)
+                        write(name)
                     fmu.doStep(k * h, h)
             else:
-                got = {s: fmus[s].getReal(vrs) for s, vrs in reads.items()}
-                for d, pairs in writes.items():
-                    fmus[d].setReal([dv for dv, _ in pairs], [got[s][i] for _, (s, i) in pairs])
+                for s in got:
+                    read(s)
+                for m in dte:
+                    dte[m][k] = got[m][2][0]
+                for d in writes:
+                    write(d)
                 for fmu in fmus.values():
                     fmu.doStep(k * h, h)
         if timing is not None:
