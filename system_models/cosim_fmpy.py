@@ -34,10 +34,9 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2ValueReference
 
 from gearcore.dynamics.description import load_description
-from gearcore.dynamics.kernel import SENSOR_CUTOFF_RATIO
 from gearcore.dynamics.reference import ReferenceModel
 from gearcore.fmi.build import DEFAULT_FMU_DIR, build_all
-from gearcore.fmi.master import KIND_OF, component_parameters, fmu_connections, initial_inputs
+from gearcore.fmi.interface import KIND_OF, component_parameters, fmu_connections, initial_inputs, sensor_start
 
 
 def cosimulate(system, fs, duration, fmu_dir=DEFAULT_FMU_DIR, fmu_files=None, gauss_seidel=False,
@@ -85,9 +84,8 @@ def cosimulate(system, fs, duration, fmu_dir=DEFAULT_FMU_DIR, fmu_files=None, ga
             fmu.setupExperiment(startTime=0.0)
             fmu.enterInitializationMode()
             vr[name] = {v.name: v.valueReference for v in md.modelVariables}
-            values = {**component_parameters(reference, name, comp), **starts.get(name, {})}
-            if KIND_OF[type(comp)] in ("Motor", "GearMesh", "Load"):
-                values["sensor_cutoff"] = SENSOR_CUTOFF_RATIO * fs   # anti-aliasing for sampling at fs
+            values = {**component_parameters(reference, name, comp), **starts.get(name, {}),
+                      **sensor_start(KIND_OF[type(comp)], fs)}   # anti-aliasing for sampling at fs
             for key, value in values.items():
                 if isinstance(value, str):
                     fmu.setString([vr[name][key]], [value])

@@ -14,7 +14,7 @@ import pytest
 
 from gearcore.app import parameter_docs
 from gearcore.base.fields import REQUIRED
-from gearcore.fmi.master import FAULT_SLOTS, stage_parameters
+from gearcore.fmi.interface import FAULT_SLOTS, stage_parameters
 from gearcore.stiffness.spec import fault_keys
 from gearcore.stiffness.faults import FAULT_TYPES, fault_fields
 from gearcore.stiffness.model_fields import fault_kind_field
@@ -179,7 +179,7 @@ def test_fmu_parameters_are_the_component_declarations(kind, fields):
 def test_component_parameters_round_trip_through_the_declarations():
     """Every component of every seed system maps to FMU values that rebuild an equal component."""
     from gearcore.dynamics.description import load_description
-    from gearcore.fmi.master import fmu_values
+    from gearcore.fmi.interface import fmu_values
 
     root = Path(__file__).resolve().parents[1] / "system_models"
     for system in ("two_stage_spur", "helical_spall", "bevel_crack", "helical_breakage"):

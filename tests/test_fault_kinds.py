@@ -26,7 +26,7 @@ from gearcore.app import parameter_docs
 from gearcore.dynamics.components import GearStage
 from gearcore.base.errors import ParameterError
 from gearcore.base.fields import Field, check_fields
-from gearcore.fmi.master import stage_parameters
+from gearcore.fmi.interface import stage_parameters
 from gearcore.stiffness.spec import parse_spec
 from gearcore.stiffness import MeshStiffnessModel
 from gearcore.stiffness.faults import (FACE_END, FACE_START, FAULT_TYPES, GEAR, TOOTH, ToothFault,

@@ -7,5 +7,5 @@ Every list here is the one the library validates against; the CLI takes its choi
 ENGINES = ("reference", "fmi")
 #: FMU kinds built by :mod:`gearcore.fmi.build` (one slave script each).
 KINDS = ("Motor", "Shaft", "GearMesh", "Bearing", "Load")
-#: Wirings of :func:`gearcore.fmi.master.fmu_connections` and the SSP/OSP exports.
+#: Wirings of :func:`gearcore.fmi.interface.fmu_connections` and the SSP/OSP exports.
 COUPLINGS = ("compliance", "explicit")

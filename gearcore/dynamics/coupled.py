@@ -30,7 +30,7 @@ from ..base.errors import StepRefused, require
 from .components import GearStage, TorqueLaw
 from .kernel import STATUS_DIVERGED, Kernel, Recording
 from .laws import LAW_RAMP
-from .reference import MAX_RK4_STEP, Dof, mesh_arrays, source_arrays, spring_arrays
+from .assembly import MAX_RK4_STEP, Dof, mesh_arrays, source_arrays, spring_arrays
 
 #: Largest RK4 sub-step, s: the reference engine's default, so both take the same sub-step.
 MAX_SUBSTEP = MAX_RK4_STEP

@@ -4,7 +4,7 @@ libcosim (Open Simulation Platform) loads this format natively
 (``CosimExecution.from_osp_config_file``): one ``<Simulator>`` per component with its FMU and
 initial values (the scenario's parameters, the operating-point start state and every
 connected input's value at t = 0), the variable connections of the compliance coupling
-(:func:`gearcore.fmi.master.fmu_connections`) and the fixed-step algorithm at the base step.
+(:func:`gearcore.fmi.interface.fmu_connections`) and the fixed-step algorithm at the base step.
 The folder written holds the XML file and the FMUs it names.
 """
 
@@ -20,7 +20,7 @@ from ..dynamics.reference import ReferenceModel
 from ..dynamics.system import System
 from ..base.errors import ParameterError
 from .build import build_all
-from .master import COUPLINGS, KIND_OF, component_parameters, fmu_connections, initial_inputs
+from .interface import COUPLINGS, KIND_OF, component_parameters, fmu_connections, initial_inputs, sensor_start
 from .ssp import typed_value
 
 OSP = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
@@ -36,8 +36,6 @@ def osp_system_structure(system: System, step: float = 1.0 / 25600, coupling: st
                          sample_rate: float = 25600.0, reference: ReferenceModel | None = None) -> bytes:
     """OspSystemStructure.xml of ``system`` (UTF-8), FMUs referenced as ``Gearcore<Kind>.fmu``
     beside it; the bodies' sensor filters set for ``sample_rate``."""
-    from ..dynamics.kernel import SENSOR_CUTOFF_RATIO
-
     if coupling not in COUPLINGS:
         raise ParameterError("--coupling", coupling, f"must be one of {', '.join(COUPLINGS)}")
     reference = ReferenceModel(system) if reference is None else reference
@@ -54,9 +52,8 @@ def osp_system_structure(system: System, step: float = 1.0 / 25600, coupling: st
         comp = system.components[name]
         kind = KIND_OF[type(comp)]
         el = SubElement(sims, f"{{{OSP}}}Simulator", name=name, source=f"Gearcore{kind}.fmu")
-        values = {**component_parameters(reference, name, comp), **inputs.get(name, {})}
-        if kind in ("Motor", "GearMesh", "Load"):
-            values["sensor_cutoff"] = SENSOR_CUTOFF_RATIO * sample_rate
+        values = {**component_parameters(reference, name, comp), **inputs.get(name, {}),
+                  **sensor_start(kind, sample_rate)}
         ivs = SubElement(el, f"{{{OSP}}}InitialValues")
         for key, value in values.items():
             _initial_value(ivs, key, value)

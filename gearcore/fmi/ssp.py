@@ -16,7 +16,7 @@ from xml.etree.ElementTree import Element, SubElement, tostring
 from ..dynamics.reference import ReferenceModel
 from ..dynamics.system import System
 from .build import build_all
-from .master import COUPLINGS, KIND_OF, component_parameters, fmu_connections, initial_inputs
+from .interface import COUPLINGS, KIND_OF, component_parameters, fmu_connections, initial_inputs, sensor_start
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -53,12 +53,10 @@ def system_structure(system: System, fmu_dir, duration: float = 1.0, coupling: s
 
     The parameter sets carry the scenario's parameters, the operating-point start state and
     every connected input's value at t = 0 (computed from the reference engine's operating
-    point, no FMU is instantiated).  ``coupling`` as :func:`gearcore.fmi.master.fmu_connections`.
+    point, no FMU is instantiated).  ``coupling`` as :func:`gearcore.fmi.interface.fmu_connections`.
     Components are listed GearMesh first, so the first FMU a host instantiates compiles or
     loads the shared numba kernel.  The bodies' sensor filters are set for ``sample_rate``.
     """
-    from ..dynamics.kernel import SENSOR_CUTOFF_RATIO
-
     import fmpy
 
     reference = ReferenceModel(system) if reference is None else reference
@@ -78,9 +76,8 @@ def system_structure(system: System, fmu_dir, duration: float = 1.0, coupling: s
         md = descriptions[kind]
         el = SubElement(elements, f"{{{SSD}}}Component", name=name, type="application/x-fmu-sharedlibrary",
                         source=f"resources/Gearcore{kind}.fmu")
-        given = {**component_parameters(reference, name, comp), **inputs.get(name, {})}
-        if kind in ("Motor", "GearMesh", "Load"):
-            given["sensor_cutoff"] = SENSOR_CUTOFF_RATIO * sample_rate
+        given = {**component_parameters(reference, name, comp), **inputs.get(name, {}),
+                 **sensor_start(kind, sample_rate)}
         # A String parameter (a file name) is written only when it is not the FMU's start
         # value: OMSimulator 3.0 refuses every String connector and value with an error (it
         # applies the other parameters), so an unused file name would only add errors; a

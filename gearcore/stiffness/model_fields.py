@@ -5,7 +5,7 @@ as one flat table: its kind, tooth counts, module, angles, face width and the pe
 proportions.  :data:`PAIR_FIELDS` declares that table; :func:`build_pair` makes the
 geometry object of it and :func:`pair_values` flattens one back, so the file reader
 (``gearcore/stiffness/spec.py``), the FMU (``GearcoreGearMesh``) and the FMU parameter mapping
-(``gearcore.fmi.master.stage_parameters``) share one declaration.  The material is
+(``gearcore.fmi.interface.stage_parameters``) share one declaration.  The material is
 ``gearcore.stiffness.material.Material.FIELDS``; :data:`SLICES` the slicing option.
 
 Pure Python at import (the geometry is imported when a pair is built), like every declaration.

@@ -5,7 +5,7 @@ Each FMU is an ``fmpy.fmi2.FMU2Slave``, set up with ``instantiate``, ``setupExpe
 ``enterInitializationMode``, ``setReal``/``setInteger``/``setString``,
 ``exitInitializationMode``, then driven with ``getReal``, ``setReal`` and ``doStep`` at the
 seed 004 sampling step, 1/25600 s.  The wiring is the list of connections a user would draw
-(gearcore.fmi.master.fmu_connections, the same list the SSP export writes) and the start
+(gearcore.fmi.interface.fmu_connections, the same list the SSP export writes) and the start
 values are the FMUs' parameters at the operating point (as the SSP parameter sets).
 
 * Jacobi: every input is set from the outputs at the start of the step, then every FMU

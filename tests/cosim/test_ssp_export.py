@@ -17,7 +17,7 @@ import pytest
 from gearcore.app.cli import main
 from gearcore.dynamics.description import load_description
 from gearcore.fmi.build import build_all
-from gearcore.fmi.master import fmu_connections
+from gearcore.fmi.interface import fmu_connections
 from gearcore.fmi.ssp import SSD, SSV, export_ssp
 from lines import assert_lines_agree
 

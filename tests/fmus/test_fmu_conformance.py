@@ -168,5 +168,5 @@ def test_fmus_bundle_one_gearcore_without_the_application_layer(fmu_paths):
     assert all(b == first for b in bundles.values())
     for module in ("app/cli.py", "app/plotting.py", "app/report.py", "fmi/master.py", "fmi/build.py", "fmi/ssp.py"):
         assert f"resources/gearcore/{module}" not in first
-    for module in ("stiffness/model_fields.py", "dynamics/coupled.py", "base/fields.py"):
+    for module in ("stiffness/model_fields.py", "dynamics/coupled.py", "base/fields.py", "fmi/interface.py"):
         assert f"resources/gearcore/{module}" in first

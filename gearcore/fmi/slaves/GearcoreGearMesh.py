@@ -24,6 +24,7 @@ except ImportError as _exc:
     _MISSING = _exc
 
 from gearcore.dynamics.components import GearStage  # pure declarations
+from gearcore.fmi.interface import FAULT_SLOTS  # the system's FMU face, bundled
 from gearcore.stiffness.material import Material
 from gearcore.stiffness.faults import FAULT_TYPES, fault_fields
 from gearcore.stiffness.model_fields import (ALIASES, FEM_FIELDS, FOUNDATION, METHOD, PAIR_FIELDS,
@@ -35,10 +36,6 @@ _FEM_FMU_FIELDS = tuple(f for f in FEM_FIELDS if f.fmu)
 
 _AXES = ("x", "y", "z")
 _DEG = math.pi / 180
-
-
-#: Fault slots of the GearMesh FMU: fault[0] ... fault[FAULT_SLOTS - 1], each of any kind.
-FAULT_SLOTS = 8
 
 
 def fault_kinds():
