@@ -293,3 +293,18 @@ def test_fmu_declared_bounds_are_exactly_the_enforced_ones(f):
             continue  # stands for "no limit"
         with pytest.raises(ValueError):
             f.check(f.from_fmu(beyond))
+
+
+def test_the_fmu_face_of_a_system_is_written_once():
+    """The fault slots and the body FMUs' sensor-cutoff rule are stated in gearcore/fmi/interface.py
+    alone; the master, the exports, the example loop and the GearMesh FMU read them there."""
+    import re
+
+    root = Path(__file__).resolve().parents[1]
+    files = [*(root / "gearcore").rglob("*.py"), *(root / "system_models").rglob("*.py")]
+    slots = [f for f in files if re.search(r"^FAULT_SLOTS\s*=", f.read_text(encoding="utf-8"), re.M)]
+    assert [f.relative_to(root).as_posix() for f in slots] == ["gearcore/fmi/interface.py"]
+    rule = [f.relative_to(root).as_posix() for f in files
+            if re.search(r"SENSOR_CUTOFF_RATIO \* ", f.read_text(encoding="utf-8"))]
+    # the reference engine's own default and the FMU face: nowhere else
+    assert sorted(rule) == ["gearcore/dynamics/reference.py", "gearcore/fmi/interface.py"], rule
