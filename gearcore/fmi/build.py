@@ -272,8 +272,8 @@ table{{border-collapse:collapse}} pre{{background:#f4f4f4;padding:1em;white-spac
 <h2>Running it</h2>
 <p>The FMU is a pythonfmu co-simulation FMU: its binary embeds a Python interpreter loader and
 runs <code>resources/{slave_module(kind)}.py</code> with the bundled <code>gearcore</code> package.
-It needs Python 3.10 to 3.12 with numpy, scipy and numba installed (see
-<code>externalDependencies.txt</code>).</p>
+It needs the Python version that built it, {sys.version_info[0]}.{sys.version_info[1]}, with numpy, scipy and numba
+installed (see <code>externalDependencies.txt</code>).</p>
 <p>From Python: <code>fmpy.simulate_fmu("Gearcore{kind}.fmu")</code>; a Python host (FMPy,
 libcosimpy, ecospy) lends the FMU its own interpreter, which must have numpy, scipy and numba.
 In a host without Python (OMSimulator, a C or C++ master, a simulation tool) the FMU's binary
