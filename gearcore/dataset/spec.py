@@ -656,8 +656,10 @@ def parse_sweep(data: dict, base_dir=".", text: str = "", path=None) -> SweepSpe
         signal = signals[0]
     _check_signals(system_dir, signals)
     settle = sw.get("settle_s")
-    if settle is None:  # the system's, at most half of a short run
-        settle = min(d["settle"], 0.5 * sw["duration_s"]) if _is_number(sw["duration_s"]) else d["settle"]
+    if settle is None:  # the system's, at most half of a short run, as for a single run
+        from ..signals.analysis import default_settle
+
+        settle = default_settle(d["settle"], sw["duration_s"]) if _is_number(sw["duration_s"]) else d["settle"]
     fixed = data.get("set", {})
     if not isinstance(fixed, dict):
         raise ParameterError("set", fixed, "must be a table of --set keys and values")
