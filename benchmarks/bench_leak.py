@@ -7,7 +7,7 @@ after ``--warmup`` cycles, len(sys.path) after the warm-up and at the end, the n
 slave classes alive at the end, the child's exit status and its wall time.
 
 "before" runs the same FMUs with ``resources/slavemodule.txt`` naming the slave script itself,
-as before the entry script (``fmu_base.slave_entry``): pythonfmu 0.7 then re-executes the
+as before the entry script (``bootstrap.slave_entry``): pythonfmu 0.7 then re-executes the
 whole script at every instantiation and keeps each class it made, and nothing removes the
 resources folder it puts on sys.path at every instantiation (before the fix the slave's
 ``__init__`` deduplicated sys.path; the entry does it now).  The other part of the fix,

@@ -115,9 +115,9 @@ def test_the_readers_messages_know_the_new_kind(pitting, fault, key, says):
 
 def _fresh_gearmesh_slave(monkeypatch):
     """The GearMesh slave module imported anew, its variable table made anew: an FMU process
-    imports it, and makes the table once (fmu_base.shared), after the kinds are defined."""
+    imports it, and makes the table once (gearcore.fmi.framework.variables.shared), after the kinds are defined."""
     monkeypatch.syspath_prepend(str(SLAVES))
-    tables = importlib.import_module("fmu_base")._SHARED
+    tables = importlib.import_module("gearcore.fmi.framework.variables")._SHARED
     saved = sys.modules.pop("GearcoreGearMesh", None), tables.pop("GearMesh", None)
     try:
         return importlib.import_module("GearcoreGearMesh")

@@ -125,8 +125,6 @@ def missing_imports(root: Path = PACKAGE, others=()) -> list:
     files = {module_name(p) for p in sorted(root.rglob("*.py"))}
     bad = []
     for path in [*sorted(root.rglob("*.py")), *others]:
-        if "slaves" in path.parts:  # package data: imported inside the FMU, by its own names
-            continue
         for line, target in imports(path, files):
             if target not in files:
                 bad.append(f"{path.relative_to(REPO)}:{line}: imports {target}, which no file provides")
@@ -145,6 +143,31 @@ def test_every_imported_gearcore_module_exists():
               for p in sorted((REPO / d).rglob("*.py"))]
     bad = missing_imports(others=others)
     assert not bad, "imports of modules that do not exist:\n" + "\n".join(bad)
+
+
+def _top_level_imports(path: Path) -> set:
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            names |= {alias.name.split(".")[0] for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and not node.level:
+            names.add(node.module.split(".")[0])
+    return names
+
+
+def test_the_fmu_bootstrap_needs_only_the_standard_library():
+    """The module an FMU's entry script imports first runs before gearcore is importable and
+    before the host's packages are known (docs/architecture.md, "pythonfmu workarounds"): the
+    standard library only.  The slave scripts take their framework and physics from gearcore
+    (numpy inside a guarded import), never from a top-level module a host could shadow."""
+    import sys
+
+    slaves = PACKAGE / "fmi" / "slaves"
+    boot = _top_level_imports(slaves / "bootstrap.py")
+    assert boot <= set(sys.stdlib_module_names), f"bootstrap.py imports {sorted(boot - set(sys.stdlib_module_names))}"
+    for script in sorted(slaves.glob("Gearcore*.py")):
+        other = _top_level_imports(script) - set(sys.stdlib_module_names) - {"gearcore", "numpy"}
+        assert not other, f"{script.name} imports {sorted(other)}"
 
 
 def test_every_module_has_a_layer():

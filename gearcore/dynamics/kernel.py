@@ -502,7 +502,7 @@ def port_step(values, in_map, out_map, cache_k, cache_c, law_sources, filtered, 
               s_dof, s_code, s_par, s_cw, s_ct, s_sign, s_state, f_sos, f_z,
               out_y, out_acc, out_mesh, out_src, raw_y, raw_acc, raw_mesh, raw_src, y0, fz0):
     """One communication step of a co-simulated body, from its inputs to its outputs, in one
-    call: the FMU's step without Python (gearcore/fmi/slaves/fmu_base.py, "fast step").
+    call: the FMU's step without Python (gearcore/fmi/framework/slave.py, the fast step).
 
     ``values`` holds the FMU's Real values by value reference; ``in_map`` per port DOF the
     value references of (force, stiffness, damping, phi_far, w_far, a_far, t_far) (-1: none,

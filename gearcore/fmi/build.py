@@ -1,10 +1,11 @@
 """Build the gearcore FMUs with pythonfmu: reproducible, skipped when up to date.
 
 The slave scripts ship inside the package (``gearcore/fmi/slaves/Gearcore<Kind>.py``, unique
-module and class names so that several kinds load in one process, and ``fmu_base.py``), so an
-installed wheel builds FMUs from any folder.  The FMU bundles the script, ``fmu_base.py``, the
-``gearcore`` modules the slaves import (traced over every kind, so no CLI, plotting, master or
-builder, and FMUs of one build loaded into one process share one complete copy) and
+module and class names so that several kinds load in one process, and ``bootstrap.py``), so an
+installed wheel builds FMUs from any folder.  The FMU bundles the script, the bootstrap, an
+entry script, the ``gearcore`` modules the slaves import (the slave framework
+``gearcore.fmi.framework`` and the physics, traced over every kind, so no CLI, plotting,
+master or builder, and FMUs of one build loaded into one process share one complete copy) and
 pythonfmu's own Python files in ``resources/`` (so it needs only Python with numpy, scipy and
 numba), pythonfmu's binaries, and ``documentation/`` (index.html generated from the declared
 variables, with ``fmus/<Kind>/README.md`` of a checkout, and externalDependencies.txt).
@@ -121,28 +122,29 @@ def guard_binary() -> Path:
 def _bundled_gearcore() -> list:
     """The gearcore modules any slave imports: the union over every kind, so FMUs of one build
     loaded into one process (where the first one's gearcore serves them all) find every module
-    they need, and share one cached copy and one numba cache (fmu_base._stable_gearcore)."""
+    they need, and share one cached copy and one numba cache (bootstrap._stable_gearcore)."""
     from ..base.choices import KINDS
 
     return sorted({f for k in KINDS for f in _gearcore_files(k)})
 
 
 def _sources(kind: str) -> list:
-    files = [SLAVES / f"Gearcore{kind}.py", SLAVES / "fmu_base.py"]
+    files = [SLAVES / f"Gearcore{kind}.py", SLAVES / "bootstrap.py"]
     return files + _bundled_gearcore()
 
 
-def base_module() -> str:
-    """The name ``fmu_base.py`` has inside the FMUs: build-specific (its content's hash), so
-    that it cannot collide with a host's own top-level module ``fmu_base`` (instantiation then
-    imported the host's), while the FMUs of one build loaded into one process share it."""
-    digest = hashlib.sha256((SLAVES / "fmu_base.py").read_bytes()).hexdigest()[:12]
-    return f"gearcosim_fmu_base_{digest}"
+def boot_module() -> str:
+    """The name ``bootstrap.py`` has inside the FMUs: build-specific (its content's hash), so
+    that it cannot collide with a host's own top-level module of that name (instantiation then
+    imported the host's), while the FMUs of one build loaded into one process share it
+    (docs/architecture.md, "pythonfmu workarounds")."""
+    digest = hashlib.sha256((SLAVES / "bootstrap.py").read_bytes()).hexdigest()[:12]
+    return f"gearcosim_bootstrap_{digest}"
 
 
 def slave_module(kind: str) -> str:
     """The name of the slave script ``Gearcore<kind>.py`` inside the FMU: build-specific, as
-    :func:`base_module`, so that a host's own top-level module ``Gearcore<kind>`` cannot
+    :func:`boot_module`, so that a host's own top-level module ``Gearcore<kind>`` cannot
     stand in for it."""
     digest = hashlib.sha256(slave_script(kind)).hexdigest()[:12]
     return f"gearcosim_Gearcore{kind}_{digest}"
@@ -155,12 +157,9 @@ def entry_module(kind: str) -> str:
 
 
 def slave_script(kind: str) -> bytes:
-    """``resources/<slave_module(kind)>.py``: the slave script importing :func:`base_module`."""
-    text = (SLAVES / f"Gearcore{kind}.py").read_bytes()
-    renamed = text.replace(b"\nfrom fmu_base import ", f"\nfrom {base_module()} import ".encode())
-    if renamed.count(base_module().encode()) != 1:
-        raise RuntimeError(f"Gearcore{kind}.py must import fmu_base once, as 'from fmu_base import ...'")
-    return renamed
+    """``resources/<slave_module(kind)>.py``: the slave script, which imports only gearcore
+    (the framework and the physics) and the standard library."""
+    return (SLAVES / f"Gearcore{kind}.py").read_bytes()
 
 
 def entry_script(kind: str) -> bytes:
@@ -168,13 +167,14 @@ def entry_script(kind: str) -> bytes:
 
     pythonfmu 0.7 re-executes that module's file at every fmi2Instantiate and keeps every
     class the execution makes, and over-releases the module's namespace once each time
-    (``fmu_base.slave_entry`` says how): the entry therefore defines no class, only binds
-    the slave class imported once from ``Gearcore<kind>.py``, and makes up that reference.
+    (docs/architecture.md, "pythonfmu workarounds"): the entry therefore imports the
+    bootstrap first, defines no class, only binds the slave class imported once from
+    ``Gearcore<kind>.py`` (``bootstrap.slave_entry``), and makes up that reference.
     """
     slave = f"gearcosim_Gearcore{kind}_{hashlib.sha256(slave_script(kind)).hexdigest()[:12]}"
     return (f'"""pythonfmu\'s entry for Gearcore{kind} (written by gearcore/fmi/build.py): run at every\n'
-            f'fmi2Instantiate, it binds the class of {slave}.py, imported once (fmu_base.slave_entry)."""\n'
-            f"from {base_module()} import slave_entry\n"
+            f'fmi2Instantiate, it binds the class of {slave}.py, imported once (bootstrap.slave_entry)."""\n'
+            f"from {boot_module()} import slave_entry\n"
             f'Gearcore{kind} = slave_entry("{slave}", globals(), "Gearcore{kind}")\n').encode()
 
 
@@ -224,7 +224,7 @@ def model_description(kind: str, digest: str = "") -> bytes:
     cls = _slave_class(kind)
     instance = cls(instance_name="build", resources=str(SLAVES))
     instance.guid = uuid.uuid5(uuid.NAMESPACE_URL, f"gearcosim/{kind}/{digest}")
-    # the slaves save their whole internal state (fmu_base._get_fmu_state), JSON-serialisable
+    # the slaves save their whole internal state (gearcore.fmi.framework.slave, _get_fmu_state), JSON-serialisable
     root = instance.to_xml({"canGetAndSetFMUstate": True, "canSerializeFMUstate": True})
     root.set("generationTool", f"gearcosim {_version()} with pythonfmu")
     root.set("generationDateAndTime", "2026-01-01T00:00:00Z")  # fixed: reproducible builds
@@ -380,7 +380,7 @@ def _build_fmu(kind: str, out_dir: Path, digest: str, force: bool) -> tuple:
     entries["modelDescription.xml"] = model_description(kind, digest)
     entries["resources/guard.txt"] = guard_table(entries["modelDescription.xml"])
     entries[f"resources/{slave_module(kind)}.py"] = slave_script(kind)
-    entries[f"resources/{base_module()}.py"] = (SLAVES / "fmu_base.py").read_bytes()
+    entries[f"resources/{boot_module()}.py"] = (SLAVES / "bootstrap.py").read_bytes()
     # pythonfmu runs the entry, not the slave script, at every instantiation (entry_script)
     entries[f"resources/{entry_module(kind)}.py"] = entry_script(kind)
     entries["resources/slavemodule.txt"] = entry_module(kind).encode()

@@ -1,7 +1,8 @@
 """The FMU face of a system: what every master needs to run a gearcore system from its FMUs.
 
 Which FMU kind each component is (:data:`KIND_OF`), the GearMesh FMU's fault slots, each
-component's FMU start values at the operating point (:func:`component_parameters`, with
+component's FMU start values at the operating point (:func:`component_parameters`; the
+start-state names, :func:`rotation_start` and :func:`centre_start`; with
 the sensor cutoff the body FMUs get for sampling, :func:`sensor_start`), the connected
 inputs' values at t = 0 (:func:`initial_inputs`) and the wiring (:func:`fmu_connections`).
 Our FMPy master (``gearcore.fmi.master``), the SSP and OSP exports, the plain loop of
@@ -30,6 +31,25 @@ _AXES = ("x", "y", "z")
 
 #: Fault slots of the GearMesh FMU: fault[0] ... fault[FAULT_SLOTS - 1], each of any kind.
 FAULT_SLOTS = 8
+
+
+def rotation_start(prefix: str) -> tuple:
+    """The FMU parameters of a body's start rotation and speed at its port ``prefix``
+    (``flange`` of a Motor or Load, ``pinion`` or ``gear`` of a GearMesh).
+
+    >>> rotation_start("pinion")
+    ('pinion.phi_start', 'pinion.w_start')
+    """
+    return f"{prefix}.phi_start", f"{prefix}.w_start"
+
+
+def centre_start(gear: str, axis: str) -> str:
+    """The FMU parameter of a GearMesh gear centre's start displacement along ``axis``.
+
+    >>> centre_start("gear", "y")
+    'gear_center.y_start'
+    """
+    return f"{gear}_center.{axis}_start"
 
 
 def sensor_start(kind: str, sample_rate: float) -> dict:
@@ -93,17 +113,18 @@ def component_parameters(reference: ReferenceModel, name: str, comp) -> dict:
     if isinstance(comp, (Motor, Load)):
         p = fmu_values(comp.law)
         p["torque"] = op.feed_forward.get(name, comp.law.torque)
-        p.update({**fmu_values(comp), "flange.phi_start": op.deflection_of(f"{name}.phi"),
-                  "flange.w_start": op.speed_of(f"{name}.phi")})
+        phi, w = rotation_start(port_prefix(comp, "flange"))
+        p.update({**fmu_values(comp), phi: op.deflection_of(f"{name}.phi"), w: op.speed_of(f"{name}.phi")})
         return p
     if isinstance(comp, (Shaft, Bearing)):
         return fmu_values(comp)
     p = stage_parameters(comp)
     for gear in ("pinion", "gear"):
-        p[f"{gear}.phi_start"] = op.deflection_of(f"{name}.{gear}.phi")
-        p[f"{gear}.w_start"] = op.speed_of(f"{name}.{gear}.phi")
+        phi, w = rotation_start(gear)
+        p[phi] = op.deflection_of(f"{name}.{gear}.phi")
+        p[w] = op.speed_of(f"{name}.{gear}.phi")
         for a in comp.translations:
-            p[f"{gear}_center.{a}_start"] = op.deflection_of(f"{name}.{gear}.{a}")
+            p[centre_start(gear, a)] = op.deflection_of(f"{name}.{gear}.{a}")
     return p
 
 

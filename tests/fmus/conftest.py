@@ -32,7 +32,7 @@ Two pythonfmu 0.7 defects shape this harness (see the test modules for reproduct
   instantiation, and the second instantiation in the process reads freed memory ("Failed
   to instantiate model", ``free(): invalid pointer`` or SIGSEGV).
   Since the FMUs run an entry script (``resources/gearcosim_Gearcore<Kind>Entry_<hash>.py``, named in
-  ``slavemodule.txt``; ``fmu_base.slave_entry``) that defines no class and makes up that
+  ``slavemodule.txt``; ``bootstrap.slave_entry``) that defines no class and makes up that
   reference itself, the slave script is executed once per process and its classes are not
   leaked (``test_fmu_leak.py``).
   ``test_fmu_lifecycle.test_reinstantiation_in_a_fresh_process`` guards this in clean

@@ -2,7 +2,7 @@
 
 A model-selecting parameter (a stage's ``dof``, a fault's ``kind``, a torque ``law``) is an
 Integer numbering its values from 1; its description ends with the list
-"(1 spur, 2 helical, 3 bevel)" (gearcore/fmi/slaves/fmu_base.field_var), and its declared type
+"(1 spur, 2 helical, 3 bevel)" (gearcore.fmi.framework.variables.field_var), and its declared type
 in the modelDescription carries the same list.
 """
 

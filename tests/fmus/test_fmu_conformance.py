@@ -110,7 +110,7 @@ def test_model_description_is_complete(fmu_paths, kind):
 
 @pytest.mark.parametrize("kind", KINDS)
 def test_state_capability_is_declared(fmu_paths, kind):
-    # the slaves implement fmi2Get/SetFMUstate (fmus/fmu_base.py; exercised in
+    # the slaves implement fmi2Get/SetFMUstate (gearcore/fmi/framework/slave.py; exercised in
     # test_fmu_lifecycle): a conforming master (libcosim) only uses them when declared
     assert read_model_description(str(fmu_paths[kind])).coSimulation.canGetAndSetFMUstate
 

@@ -261,7 +261,7 @@ def state_of_another_instance_of_the_same_fmu(g):
 @scenario
 def fmu_state_right_after_instantiation(g):
     # Legal (FMI 2.0: fmi2GetFMUstate in instantiated).  STRICTER EXPECTATION, pending the
-    # Python side (fmus/fmu_base.py, other engineer): status OK for every kind.  Today the
+    # Python side (gearcore/fmi/framework/slave.py): status OK for every kind.  Today the
     # body slaves (Motor, Load, GearMesh) raise there (no body before initialisation), which
     # pythonfmu turns into fmi2Fatal; the shim makes that a dead instance and fmi2Error.
     status, state = g.get_state()

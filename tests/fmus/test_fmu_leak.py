@@ -6,7 +6,7 @@ fmi2Terminate, fmi2FreeInstance, 1000 times through FMPy's FMU2Slave, sampled af
 cycles (imports and caches warmed) and at the end, then a normal interpreter exit.
 
 Before the fix (pythonfmu 0.7 re-executing the slave script at every instantiation and
-keeping every class it made, ``fmu_base.slave_entry``) the last 800 cycles grew RSS by
+keeping every class it made, ``bootstrap.slave_entry``) the last 800 cycles grew RSS by
 6.4 MB (Bearing, 8.0 KB a cycle), 6.9 MB (Shaft), 8.6 MB (Motor, Load) and 32.6 MB
 (GearMesh, 40.8 KB a cycle) and left 1001 slave classes; with the fix 0.9-1.8 MB
 (1.1-2.2 KB a cycle) and one class.

@@ -275,7 +275,7 @@ def test_a_port_wired_only_with_its_torque_says_what_to_connect(slave):
 HOST_MODULES_SCRIPT = """
 import sys, types
 # a host with top-level modules of the names the FMU's own Python files had
-NAMES = ("fmu_base", "GearcoreShaft", "GearcoreShaftEntry", "GearcoreMotor", "GearcoreMotorEntry")
+NAMES = ("bootstrap", "fmu_base", "GearcoreShaft", "GearcoreShaftEntry", "GearcoreMotor", "GearcoreMotorEntry")
 for name in NAMES:
     sys.modules[name] = types.ModuleType(name)
 fmus = load_fmus({k: FMU_PATHS[k] for k in ("Shaft", "Motor")}, SCRATCH)
@@ -290,10 +290,9 @@ print("DONE")
 """
 
 
-def test_a_host_module_named_like_the_fmus_base_module(run_script):
-    # the slaves' shared module was the top-level "fmu_base", the slave and entry scripts
-    # "Gearcore<Kind>" and "Gearcore<Kind>Entry": a host's module of such a name was imported
-    # instead, and fmi2Instantiate failed
+def test_a_host_module_named_like_the_fmus_own_modules(run_script):
+    # a host's top-level module named like the FMU's own Python files (the bootstrap, the
+    # slave and entry scripts) must not be imported in their place: fmi2Instantiate would fail
     res = run_script(HOST_MODULES_SCRIPT)
     assert res.returncode == 0 and "DONE" in res.stdout, (res.returncode, res.stdout[-800:], res.stderr[-2000:])
 
@@ -303,7 +302,7 @@ import os, py_compile, subprocess, sys, zipfile
 from pathlib import Path
 res = Path(SCRATCH) / "unzipped" / "resources"
 zipfile.ZipFile(FMU_PATHS["Shaft"]).extractall(res.parent)
-base = next(p.stem for p in res.glob("*.py") if p.stem.startswith(("fmu_base", "gearcosim_fmu_base")))
+base = next(p.stem for p in res.glob("*.py") if p.stem.startswith("gearcosim_bootstrap_"))
 env = {**os.environ, "XDG_CACHE_HOME": str(Path(SCRATCH) / "cache")}
 probe = (f"import sys; sys.path.insert(0, {str(res)!r}); import {base}, gearcore.base.errors; "
          "print('GEARCORE', gearcore.__file__)")

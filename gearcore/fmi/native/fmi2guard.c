@@ -167,7 +167,7 @@ typedef struct Handle {
  * The values the host gets and sets, shared with the slave (see "values without Python"
  * below): a 64-byte header, then per value reference real[n], lo[n], hi[n] (doubles),
  * ival[n] (int32: Integer and Boolean), fed[n] and type[n] (bytes).  The layout is the
- * slave's too (fmu_base.SharedValues); the flags are plain ints, one instance's calls being
+ * slave's too (gearcore.fmi.framework.slave.SharedValues); the flags are plain ints, one instance's calls being
  * sequential (FMI 2.0) and the slave running only inside a call the shim forwards.
  */
 typedef struct {
@@ -1086,7 +1086,7 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolea
     else
         s = inner_status(i, "fmi2DoStep", i->mod->fn.DoStep(i->inner, t, h, noSetPrior));
     /* fmi2Discard: the slave refused the whole step (it logged why) and kept its state at
-     * currentCommunicationPoint (fmus/fmu_base.py do_step), so the instance stays in
+     * currentCommunicationPoint (gearcore/fmi/framework/slave.py, do_step), so the instance stays in
      * stepComplete: a master may change inputs and step again (e.g. smaller), besides what
      * FMI 2.0 allows in stepFailed (restore a state, terminate, reset).  stepFailed, meant
      * for a step computed only in part, is therefore never entered. */

@@ -1,6 +1,7 @@
 """Bearing FMU: linear spring-damper supports of a gear centre in x, y, z (a compliance)."""
 
-from fmu_base import INPUT, OUTPUT, GearcoreSlave, Var, field_kwargs, field_var, fmi_names, require_packages, shared
+from gearcore.fmi.framework.slave import GearcoreSlave, require_packages
+from gearcore.fmi.framework.variables import INPUT, OUTPUT, Var, field_kwargs, field_var, fmi_names, shared
 
 from gearcore.dynamics.components import Bearing  # pure declarations
 
@@ -19,7 +20,7 @@ class GearcoreBearing(GearcoreSlave):
     description = "Linear bearing support of a gear centre in x, y, z (gearcore Bearing); takes motion, gives force and its partials"
     VARIABLES = shared("Bearing", (
         # start values: seed 004 Table 3 (6.56e8 N/m, 1.8e3 N.s/m)
-        *[field_var(f, start) for f, start in zip(Bearing.FIELDS, (6.56e8, 1.8e3))],
+        *[field_var(f, {"stiffness": 6.56e8, "damping": 1.8e3}.get(f.name)) for f in Bearing.FIELDS],
         *[Var(f"body.{a}", INPUT, "Real", 1.0e-6 * (i + 1), "m", f"displacement of the gear centre along {a}")
           for i, a in enumerate(_AXES)],
         *[Var(f"body.v{a}", INPUT, "Real", 0.0, "m/s", f"velocity of the gear centre along {a}") for a in _AXES],

@@ -9,9 +9,10 @@ stiffness and damping for linear-implicit coupling.
 
 import math
 
-from fmu_base import (INPUT, OUTPUT, PARAMETER, GearcoreSlave, Var, coupling_warnings, field_kwargs, field_var,
-                      measured_port_vars, read_ports, require_packages, rotational_port_vars,
-                      sensor_variable, shared)
+from gearcore.fmi.framework.ports import (coupling_warnings, measured_port_vars, read_ports, rotational_port_vars,
+                                          sensor_variable)
+from gearcore.fmi.framework.slave import GearcoreSlave, require_packages
+from gearcore.fmi.framework.variables import INPUT, OUTPUT, PARAMETER, Var, field_kwargs, field_var, shared
 
 try:  # a package missing from the host's Python is reported at initialisation, by name
     import numpy as np
@@ -24,7 +25,7 @@ except ImportError as _exc:
     _MISSING = _exc
 
 from gearcore.dynamics.components import GearStage  # pure declarations
-from gearcore.fmi.interface import FAULT_SLOTS  # the system's FMU face, bundled
+from gearcore.fmi.interface import FAULT_SLOTS, centre_start, rotation_start  # the system's FMU face, bundled
 from gearcore.stiffness.material import Material
 from gearcore.stiffness.faults import FAULT_TYPES, fault_fields
 from gearcore.stiffness.model_fields import (ALIASES, FEM_FIELDS, FOUNDATION, METHOD, PAIR_FIELDS,
@@ -59,11 +60,11 @@ def _gear_vars(g, teeth, mass, inertia, bore, w, tau):
         # the per-gear pair fields (gearcore.stiffness.model_fields) with this gear's start values
         *[field_var(f, {"teeth": teeth, "bore_radius": bore}.get(f.name), prefix=f"{g}.",
                     description=f"{f.description} of the {g}") for f in PAIR_FIELDS if f.per_gear],
-        *[field_var(f, {"mass": mass, "inertia": inertia}[f.fmu.split(".")[1]]) for f in GearStage.FIELDS
+        *[field_var(f, {"mass": mass, "inertia": inertia}.get(f.fmu.split(".")[1])) for f in GearStage.FIELDS
           if f.fmu.startswith(g + ".")],
-        Var(f"{g}.phi_start", PARAMETER, "Real", 0.0, "rad", f"initial rotation of the {g} (0 = pair 0 at start of contact)"),
-        Var(f"{g}.w_start", PARAMETER, "Real", w, "rad/s", f"initial speed of the {g}"),
-        *[Var(f"{g}_center.{a}_start", PARAMETER, "Real", 0.0, "m", f"initial {a} displacement of the {g} centre") for a in _AXES],
+        Var(rotation_start(g)[0], PARAMETER, "Real", 0.0, "rad", f"initial rotation of the {g} (0 = pair 0 at start of contact)"),
+        Var(rotation_start(g)[1], PARAMETER, "Real", w, "rad/s", f"initial speed of the {g}"),
+        *[Var(centre_start(g, a), PARAMETER, "Real", 0.0, "m", f"initial {a} displacement of the {g} centre") for a in _AXES],
         *rotational_port_vars(g, g),
         *measured_port_vars(g, g),
         *[Var(f"{g}_center.f_{a}", INPUT, "Real", 0.0, "N", f"explicit bearing force on the {g} centre along {a}; used only when {g}_center.c = {g}_center.d = 0") for a in _AXES],
@@ -194,9 +195,10 @@ class GearcoreGearMesh(GearcoreSlave):
         for k, d in enumerate(self.model.dofs):
             _, gear, what = d.name.split(".")
             if what == "phi":
-                q[k], w[k] = v[f"{gear}.phi_start"], v[f"{gear}.w_start"]
+                phi, speed = rotation_start(gear)
+                q[k], w[k] = v[phi], v[speed]
             else:
-                q[k] = v[f"{gear}_center.{what}_start"]
+                q[k] = v[centre_start(gear, what)]
         self.model.set_state(q, w)
         # name maps resolved once: the hot path only indexes
         self._ports, self._out_names, far = [], [], []
@@ -255,7 +257,7 @@ class GearcoreGearMesh(GearcoreSlave):
         v["dte"], v["force"], v["stiffness"] = lam, force, stiff
         v["dte_velocity"], v["dte_acceleration"] = lam_d, lam_dd
 
-    # --- the fast step (fmu_base.GearcoreSlave._arm_fast): update_outputs, declared --------
+    # --- the fast step (gearcore.fmi.framework.slave.GearcoreSlave._arm_fast): update_outputs, declared --------
     def fast_model(self):
         return self.model
 

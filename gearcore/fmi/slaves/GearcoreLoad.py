@@ -1,6 +1,7 @@
 """Load FMU: inertia with a resisting torque law (a body)."""
 
-from fmu_base import RotorSlave, rotor_variables, shared
+from gearcore.fmi.framework.rotor import RotorSlave, rotor_variables
+from gearcore.fmi.framework.variables import shared
 
 
 class GearcoreLoad(RotorSlave):

@@ -1,6 +1,7 @@
 """Motor FMU: rotor inertia with a driving torque law (a body)."""
 
-from fmu_base import RotorSlave, rotor_variables, shared
+from gearcore.fmi.framework.rotor import RotorSlave, rotor_variables
+from gearcore.fmi.framework.variables import shared
 
 
 class GearcoreMotor(RotorSlave):

@@ -1,6 +1,7 @@
 """Shaft FMU: torsional spring-damper between two flanges (a compliance)."""
 
-from fmu_base import INPUT, OUTPUT, GearcoreSlave, Var, field_kwargs, field_var, fmi_names, require_packages, shared
+from gearcore.fmi.framework.slave import GearcoreSlave, require_packages
+from gearcore.fmi.framework.variables import INPUT, OUTPUT, Var, field_kwargs, field_var, fmi_names, shared
 
 from gearcore.dynamics.components import Shaft  # pure declarations
 
@@ -16,7 +17,7 @@ class GearcoreShaft(GearcoreSlave):
 
     description = "Torsional spring-damper between two flanges (gearcore Shaft); gives its stiffness and damping to the bodies it joins (which compute its torque), and its torque from the flange motion"
     VARIABLES = shared("Shaft", (
-        *[field_var(f, start) for f, start in zip(Shaft.FIELDS, (1.0e4, 0.0))],
+        *[field_var(f, {"stiffness": 1.0e4, "damping": 0.0}.get(f.name)) for f in Shaft.FIELDS],
         Var("flange_a.phi", INPUT, "Real", 1.0e-3, "rad", "rotation of the body at flange a"),
         Var("flange_a.w", INPUT, "Real", 0.0, "rad/s", "speed of the body at flange a"),
         Var("flange_b.phi", INPUT, "Real", 0.0, "rad", "rotation of the body at flange b"),

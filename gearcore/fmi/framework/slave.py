@@ -1,12 +1,12 @@
-"""Shared machinery of the gearcore FMUs (pythonfmu slaves).
+"""The slave framework of the gearcore FMUs: :class:`GearcoreSlave`, the base of every kind.
 
-Every FMU declares its variables once (name, causality, variability, type, start, SI unit,
-description, range); this base class registers them with pythonfmu, adds what pythonfmu
-0.7 leaves out of modelDescription.xml (UnitDefinitions with base-unit exponents, units,
-min/max, InitialUnknowns), checks inputs and parameters with one clear logged message
-(fmi2Error, never a crash of the host), and saves the whole internal state for
-fmi2GetFMUstate / fmi2SetFMUstate.  The physics lives in gearcore; a slave only maps
-variables to gearcore objects and calls them.
+Every FMU declares its variables once (:mod:`~gearcore.fmi.framework.variables`); this base
+registers them with pythonfmu, completes modelDescription.xml
+(:mod:`~gearcore.fmi.framework.description`), checks inputs and parameters with one clear
+logged message (fmi2Error, never a crash of the host), shares its values with the guard shim
+(:class:`SharedValues`), steps the body models without a Python call per array (the fast
+step), and saves the whole internal state for fmi2GetFMUstate / fmi2SetFMUstate.  The
+physics lives in gearcore; a slave only maps variables to gearcore objects and calls them.
 """
 
 from __future__ import annotations
@@ -14,281 +14,13 @@ from __future__ import annotations
 import math
 import sys
 import weakref
-from dataclasses import dataclass
-from pathlib import Path
-from xml.etree.ElementTree import Element, SubElement
 
-
-def _private_cache() -> Path | None:
-    """The user's own cache folder for the stable gearcore copy, or None if it is not safe.
-
-    ``$XDG_CACHE_HOME/gearcosim`` (default ``~/.cache/gearcosim``), created with mode 0700; used
-    only when it and its parent belong to this user and nobody else can write to them, so no
-    other local user can plant code that the FMU would import.
-    """
-    import os
-    import stat
-
-    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    root = base / "gearcosim"
-    try:
-        root.mkdir(mode=0o700, parents=True, exist_ok=True)
-        uid = os.getuid()
-        for d in (base, root):
-            st = d.lstat()
-            if stat.S_ISLNK(st.st_mode) or st.st_uid != uid or st.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
-                return None
-    except OSError:
-        return None
-    return root
-
-
-def _tree_hash(folder: Path) -> str:
-    """Hash of every file under ``folder`` but those in ``__pycache__`` folders (which the
-    cached copy never reads Python bytecode from, :func:`_source_only_hook`): any other file
-    added or changed, a planted ``.pyc`` beside a source included, changes it."""
-    import hashlib
-
-    h = hashlib.sha256()
-    for f in sorted(folder.rglob("*")):
-        if "__pycache__" in f.relative_to(folder).parts or not f.is_file():
-            continue
-        h.update(f.relative_to(folder).as_posix().encode() + b"\0")
-        h.update(f.read_bytes())
-    return h.hexdigest()
-
-
-def _source_only_hook(root: Path):
-    """A ``sys.path_hooks`` entry for the cached copy under ``root``: its modules are compiled
-    from their checked ``.py`` sources only; bytecode (``__pycache__/*.pyc``, a sourceless
-    ``.pyc``) is never read there, and none is written."""
-    from importlib.machinery import FileFinder, SourceFileLoader
-
-    class SourceOnly(SourceFileLoader):
-        def get_code(self, fullname):
-            path = self.get_filename(fullname)
-            return self.source_to_code(self.get_data(path), path)
-
-        def set_data(self, path, data, *, _mode=0o666):
-            pass
-
-    prefix = str(root)
-
-    def hook(path):
-        if path == prefix or path.startswith(prefix + "/"):
-            return FileFinder(path, (SourceOnly, [".py"]))
-        raise ImportError("not the cached gearcore")
-
-    return hook
-
-
-def _stable_gearcore() -> None:
-    """Import the bundled gearcore from a fixed folder, so numba's cache outlives the FMU.
-
-    A host unpacks the FMU into a new temporary folder every run, and numba keys its
-    on-disk cache on the source path: the GearMesh kernel would compile anew (about 20 s)
-    each time.  The bundled package is therefore copied once into the user's private cache
-    (:func:`_private_cache`) as ``fmu2-<content hash>/gearcore`` and imported from there,
-    after checking that the copy's content (every file, :func:`_tree_hash`) still hashes to
-    its name, from its sources only (:func:`_source_only_hook`: no bytecode file there is
-    ever read, so none can be planted).  A gearcore the host has
-    already imported (a Python host with gearcosim installed) is used as it is; without a
-    safe cache the bundled copy on the resources path is imported.
-    """
-    if "gearcore" in sys.modules:
-        return
-    try:
-        import shutil
-        import tempfile
-
-        here = Path(__file__).resolve().parent
-        bundled = here / "gearcore"
-        root = _private_cache()
-        if not bundled.is_dir() or root is None:
-            return
-        digest = _tree_hash(bundled)
-        target = root / f"fmu2-{digest[:16]}"
-        if not (target / "gearcore" / "__init__.py").is_file():
-            staging = Path(tempfile.mkdtemp(prefix="staging-", dir=root))
-            shutil.copytree(bundled, staging / "gearcore",
-                            ignore=shutil.ignore_patterns("__pycache__"), copy_function=shutil.copy2)
-            try:
-                staging.rename(target)  # atomic: a concurrent host either wins or finds it done
-            except OSError:
-                shutil.rmtree(staging, ignore_errors=True)
-        if _tree_hash(target / "gearcore") != digest:
-            return  # changed since it was written: use the bundled copy
-        if str(target) not in sys.path:
-            sys.path_hooks.insert(0, _source_only_hook(target))
-            sys.path_importer_cache.pop(str(target), None)
-            sys.path.insert(0, str(target))
-    except Exception:  # any trouble: the bundled copy on the resources path still works
-        return
-
-
-_stable_gearcore()
-
-from gearcore.dynamics.components import ROTOR_INERTIA, TorqueLaw  # pure declarations
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-#: SI units used by the FMUs and their base-unit exponents (FMI 2.0 UnitDefinitions).
-UNITS = {
-    "1": {},
-    "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
-    "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "rad/s2": {"rad": 1, "s": -2},
-    "s": {"s": 1}, "kg": {"kg": 1}, "kg.m2": {"kg": 1, "m": 2},
-    "N": {"kg": 1, "m": 1, "s": -2}, "N.m": {"kg": 1, "m": 2, "s": -2},
-    "N/m": {"kg": 1, "s": -2}, "N.s/m": {"kg": 1, "s": -1},
-    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
-    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
-    "N.m.s2/rad2": {"kg": 1, "m": 2, "rad": -2},
-    "Pa": {"kg": 1, "m": -1, "s": -2}, "J": {"kg": 1, "m": 2, "s": -2}, "Hz": {"s": -1},
-}
-
-PARAMETER = "parameter"
-INPUT = "input"
-OUTPUT = "output"
-
-
-@dataclass(frozen=True)
-class Var:
-    """One FMU variable.
-
-    Attributes
-    ----------
-    name : str
-        Structured name (``flange.phi``).
-    causality : {"parameter", "input", "output"}
-    type : {"Real", "Integer", "String", "Boolean"}
-    start : object
-        Start value (parameters and inputs; a choice's number).
-    unit : str
-        SI unit, a key of ``UNITS`` ("1" for dimensionless); Reals only.
-    description : str
-    min, max : float, optional
-        Physical range (Reals and Integers).
-    items : tuple of str
-        The names of a choice's values (an Integer numbering them from 1).
-    enum : str
-        A choice's declared type (a TypeDefinitions SimpleType whose description lists them).
-    """
-
-    name: str
-    causality: str
-    type: str
-    start: object
-    unit: str
-    description: str
-    min: float | None = None
-    max: float | None = None
-    items: tuple = ()
-    enum: str = ""
-
-
-#: Every FMU's status output: true once the instance can only refuse steps (the reason is
-#: logged), for a host to tell a refusal it may retry smaller from the end.
-FAILED = Var("failed", OUTPUT, "Boolean", False, "1",
-             "true once the instance cannot go on (a bad parameter, a missing host package, a "
-             "failed step); the reason is logged; reset or free the instance")
-
-_SHARED: dict = {}
-
-
-def range_text(lo, hi) -> str:
-    """A declared range for people: an open bound, declared as the nearest double inside it
-    (gearcore.base.fields.Field.fmu_min), reads as the bound it excludes: "(0.0, 0.5)"."""
-    def near(x, toward):
-        y = math.nextafter(x, toward)
-        return y if len(repr(y)) < len(repr(x)) else None
-
-    if lo is None:
-        left = "[-inf"
-    else:
-        o = near(lo, -math.inf) if isinstance(lo, float) else None
-        left = f"({o}" if o is not None else f"[{lo}"
-    if hi is None:
-        right = "inf]"
-    else:
-        o = near(hi, math.inf) if isinstance(hi, float) else None
-        right = f"{o})" if o is not None else f"{hi}]"
-    return f"{left}, {right}"
-
-
-def field_var(fld, start=None, prefix: str = "", description: str | None = None) -> Var:
-    """The FMU parameter of a declared field (gearcore.base.fields.Field): name, type, SI unit,
-    range and description all from the declaration; ``start`` overrides its start value."""
-    if fld.enumeration and start is not None:
-        start = fld.to_fmu(start)
-    text = description or fld.description
-    if fld.enumeration:
-        from gearcore.base.fields import enum_items
-        text += f" ({enum_items(fld.choices)})"
-    return Var(prefix + fld.fmu, PARAMETER, fld.fmu_type, fld.fmu_start if start is None else start,
-               fld.unit, text, fld.fmu_min, fld.fmu_max, fld.choices if fld.enumeration else (), fld.enum_name)
-
-
-def field_kwargs(values, fields, prefix: str = "") -> dict:
-    """Library keyword arguments from the FMU values of declared fields."""
-    return {f.name: f.from_fmu(values[prefix + f.fmu]) for f in fields if f.fmu}
-
-
-def fmi_names(text: str, fields) -> str:
-    """A library message ``field = value: ...`` with the field named as its FMU variable."""
-    name, sep, rest = text.partition(" = ")
-    for f in fields:
-        if f.name == name and f.fmu:
-            return f.fmu + sep + rest
-    return text
-
-
-def shared(key: str, variables) -> tuple:
-    """The variable table of a kind, made once per process (one tuple however often the slave
-    script runs: :func:`slave_entry` makes pythonfmu run it once, and so does the build)."""
-    return _SHARED.setdefault(key, tuple(variables))
-
-
-#: The entry scripts' namespaces, one reference per execution (see :func:`slave_entry`).
-_ENTRY_NAMESPACES: list = []
-
-
-def slave_entry(module: str, namespace: dict, name: str | None = None) -> type:
-    """The slave class ``module.name`` (``name`` defaults to ``module``), for the FMU's entry script.
-
-    pythonfmu 0.7's ``findClass`` (``PySlaveInstance.cpp``), run by every fmi2Instantiate:
-
-    1. inserts the resources folder at ``sys.path[0]`` (a new entry every time);
-    2. imports the module named in ``resources/slavemodule.txt`` (cached after the first),
-       then compiles that module's file again and executes it with the module's ``__dict__``
-       as globals and a fresh dict as locals;
-    3. for every class in those locals takes ``PySequence_List(cls.__mro__)`` and the repr of
-       each base, and never releases them: each class the script defines is kept forever,
-       with its methods, their freshly compiled code objects and its class dict (8-41 KB an
-       instantiation: 1000 cycles of GearMesh left 1001 GearcoreGearMesh classes and 32 MB
-       more RSS over the last 800; benchmarks/bench_leak.py);
-    4. fetches the class by name from the module (the first import's class, not the new one)
-       and ``Py_DECREF``s the module's ``__dict__``, a borrowed reference: one reference lost
-       per instantiation, made up until now only by the leaked classes' methods (whose
-       globals it is).  A script whose classes define no function loses its namespace at
-       its first instantiation and the host crashes at the second (the "stub slave"
-       segfault that Motor and Load scripts without a function of their own caused).
-
-    So the script pythonfmu runs is a three-line entry (``resources/gearcosim_Gearcore<Kind>Entry_<hash>.py``,
-    written by ``gearcore/fmi/build.py``; every module name inside the FMU is build-specific) that only binds the real slave class, imported once
-    per process, under its name: each re-execution then makes no class (what stays is the MRO
-    list of the existing class and five repr strings, about 1 KB), and pins the entry's
-    namespace once here, exactly the reference that findClass then drops.  The duplicates
-    of ``sys.path[0]`` (the folder pythonfmu just inserted) are removed, so sys.path stays
-    flat; the first occurrence wins an import anyway, so this changes no lookup.
-    """
-    import importlib
-
-    _ENTRY_NAMESPACES.append(namespace)
-    if sys.path:
-        first = sys.path[0]
-        if first in sys.path[1:]:
-            sys.path[1:] = [p for p in sys.path[1:] if p != first]
-    return getattr(importlib.import_module(module), name or module)
+from ...base.errors import StepRefused
+from .description import complete
+from .variables import FAILED, INPUT, OUTPUT, PARAMETER, Var, range_text
 
 
 _TYPES = {"Real": Real, "Integer": Integer, "String": String, "Boolean": Boolean}
@@ -375,7 +107,7 @@ class GearcoreSlave(Fmi2Slave):
     PARAMETER_OUTPUTS: tuple = ()
     author = "gearcosim"
     license = "MIT"
-    from gearcore import __version__ as version  # the one version string
+    from ... import __version__ as version  # the one version string
     #: 0.1 s at the seed 004 sampling rate (25.6 kHz communication step).
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=0.1, step_size=1.0 / 25600)
 
@@ -524,11 +256,10 @@ class GearcoreSlave(Fmi2Slave):
         sh.flags[sh.STALE] = 0
 
     # --- variables ---------------------------------------------------------------------
-    # The getters and setters pythonfmu keeps in self.vars reach the instance through a weak
-    # reference (or only through self.values): a closure over self would make every
-    # instance a reference cycle, which fmi2FreeInstance (pythonfmu drops its one reference)
-    # does not free; it would wait, with its model, for the next full garbage collection
-    # (RSS then grows for hundreds of instantiate/free cycles before it levels).
+    # The getters and setters reach the instance through a weak reference (or only through
+    # self.values), so fmi2FreeInstance frees it at once (docs/architecture.md, "pythonfmu
+    # workarounds"): a closure over self would wait, with its model, for the next full
+    # garbage collection.
     def _getter(self, var: Var):
         name = var.name
         me = weakref.ref(self)
@@ -628,8 +359,8 @@ class GearcoreSlave(Fmi2Slave):
         # status fmi2Error (the guard shim passes it on even with logging off), sets the
         # output "failed", and every step is then refused (fmi2Discard, after which
         # fmi2Terminated is true: FMPy's simulate stops there with this message).  Not
-        # raising: pythonfmu 0.7 would turn an exception into fmi2Fatal and drop the message,
-        # and an fmi2Error from fmi2ExitInitializationMode makes libcosim abort its host.
+        # raising (docs/architecture.md, "pythonfmu workarounds"), and an fmi2Error from
+        # fmi2ExitInitializationMode makes libcosim abort its host.
         if self._shared is not None:
             self._pull_all()
             self._fast = {}
@@ -705,7 +436,7 @@ class GearcoreSlave(Fmi2Slave):
             return None
         import numpy as np
 
-        from gearcore.dynamics import kernel as K
+        from ...dynamics import kernel as K
 
         kr = m.kernel
         sub = m._sub
@@ -736,7 +467,7 @@ class GearcoreSlave(Fmi2Slave):
 
     def _fast_step(self, fast):
         """The fast step; None when the Python path must take it (nothing has changed)."""
-        from gearcore.dynamics.kernel import PORT_CHANGED, PORT_NONFINITE, PORT_OK
+        from ...dynamics.kernel import PORT_NONFINITE, PORT_OK
 
         step, port_step, args, m, arrays = fast
         if arrays is not None:
@@ -762,10 +493,9 @@ class GearcoreSlave(Fmi2Slave):
 
     def _do_step(self, current_time: float, step_size: float) -> bool:  # noqa: C901
         # A failed step logs one line (status fmi2Error) and returns False, which pythonfmu
-        # reports as fmi2Discard: raising would make it fmi2Fatal, and pythonfmu 0.7's fatal
-        # path can leave the host's interpreter unstable afterwards.  A refused step (too
+        # reports as fmi2Discard, not fatal (docs/architecture.md, "pythonfmu
+        # workarounds").  A refused step (too
         # large, too stiff, diverging) leaves the state as it was: a smaller step may follow.
-        StepRefused = _step_refused()
         if self._failure:  # after a failed initialisation or step the state is not usable
             self.log(f"{self._failure} (the instance cannot step; reset or re-instantiate it)",
                      Fmi2Status.error)
@@ -798,7 +528,6 @@ class GearcoreSlave(Fmi2Slave):
         # sets _unchecked; the fast path checks finiteness as values arrive
         if not self._unchecked:
             return
-        from gearcore.base.errors import StepRefused
 
         values = self.values
         for name, unit, lo, hi in self._real_inputs:
@@ -952,8 +681,8 @@ class GearcoreSlave(Fmi2Slave):
 
     @staticmethod
     def _fmu_state_from_bytes(state: bytes):
-        # pythonfmu would turn an exception here into fmi2Fatal: an unreadable payload becomes a
-        # state that fmi2SetFMUstate refuses (_state_problem)
+        # not raising ("pythonfmu workarounds"): an unreadable payload becomes a state that
+        # fmi2SetFMUstate refuses (_state_problem)
         import json
 
         try:
@@ -963,96 +692,7 @@ class GearcoreSlave(Fmi2Slave):
 
     # --- model description ----------------------------------------------------------------
     def to_xml(self, model_options=dict()):
-        root = super().to_xml(model_options)
-        used = sorted({v.unit for v in self.all_variables() if v.type == "Real"})
-        units = Element("UnitDefinitions")
-        for u in used:
-            el = SubElement(units, "Unit", name=u)
-            SubElement(el, "BaseUnit", {k: str(e) for k, e in UNITS[u].items()})
-        children = list(root)
-        pos = next(i for i, c in enumerate(children) if c.tag == "CoSimulation") + 1
-        root.insert(pos, units)
-        # A choice is an Integer of a declared type listing its values, not an FMI Enumeration:
-        # libcosim 0.11 ignores Enumeration variables (its SSP parameters never reach them)
-        enums = {}
-        for v in self.all_variables():
-            if v.items and enums.setdefault(v.enum, v.items) != v.items:
-                raise ValueError(f"{v.name}: type {v.enum} declared with other values {enums[v.enum]}")
-        if enums:  # FMI 2.0: TypeDefinitions follows UnitDefinitions
-            from gearcore.base.fields import enum_items
-
-            types = Element("TypeDefinitions")
-            for name, items in sorted(enums.items()):
-                simple = SubElement(types, "SimpleType", name=name, description=enum_items(items))
-                SubElement(simple, "Integer", min="1", max=str(len(items)))
-            root.insert(pos + 1, types)
-        by_name = {v.name: v for v in self.all_variables()}
-        for sv in root.find("ModelVariables"):
-            var = by_name[sv.get("name")]
-            typed = sv[0]
-            if var.items:
-                typed.set("declaredType", var.enum)
-            if var.type == "Real":
-                typed.set("unit", var.unit)
-                if typed.get("start") is not None:
-                    # pythonfmu writes 16 significant digits, which can round a start value
-                    # past its declared bound (90 deg as 1.570796326794897 > 1.5707963267948966)
-                    typed.set("start", repr(float(var.start)))
-            if var.min is not None:
-                typed.set("min", repr(float(var.min)) if var.type == "Real" else str(int(var.min)))
-            if var.max is not None:
-                typed.set("max", repr(float(var.max)) if var.type == "Real" else str(int(var.max)))
-        structure = root.find("ModelStructure")
-        outputs = structure.find("Outputs")
-        if outputs is not None:
-            if not self.FEEDTHROUGH:
-                # bodies: outputs are states of the step, not direct functions of inputs
-                for unknown in outputs:
-                    unknown.set("dependencies", "")
-            initial = SubElement(structure, "InitialUnknowns")
-            for unknown in outputs:
-                SubElement(initial, "Unknown", index=unknown.get("index"))
-        return root
-
-
-# --- coupling ports (shared by the body FMUs) ---------------------------------------------
-# docs/architecture.md, "Coupling": a body computes the force of the compliance at a port
-# from its own state, the compliance's stiffness and damping (inputs c, d) and the far end's
-# communicated motion (phi_far, w_far, a_far at time t_far), so no stale force enters.  An
-# explicit torque or force input is used only where c = d = 0.
-
-COUPLING_HINT = ("connect the compliance's stiffness and damping outputs to {p}.c and {p}.d and the "
-                 "far body's {far} to {p}.phi_far, {p}.w_far, {p}.a_far, {p}.t_far")
-
-
-def rotational_port_vars(p, what, tau_start=0.0):
-    """Input and output variables of a rotational coupling port ``p`` (a flange of ``what``)."""
-    return (
-        Var(f"{p}.tau", INPUT, "Real", tau_start, "N.m", f"explicit torque on the {what}, held over the step; used only when {p}.c = {p}.d = 0"),
-        Var(f"{p}.c", INPUT, "Real", 0.0, "N.m/rad", f"stiffness of the shaft at this flange (> 0: the {what} computes the shaft torque itself from the far end's motion)", 0.0),
-        Var(f"{p}.d", INPUT, "Real", 0.0, "N.m.s/rad", "damping of the shaft at this flange", 0.0),
-        Var(f"{p}.phi_far", INPUT, "Real", 0.0, "rad", "rotation of the shaft's far end (the other body's flange phi)"),
-        Var(f"{p}.w_far", INPUT, "Real", 0.0, "rad/s", "speed of the shaft's far end"),
-        Var(f"{p}.a_far", INPUT, "Real", 0.0, "rad/s2", "angular acceleration of the shaft's far end"),
-        Var(f"{p}.t_far", INPUT, "Real", 0.0, "s", "time at which phi_far, w_far, a_far hold (the other body's flange t)"),
-        Var(f"{p}.phi", OUTPUT, "Real", 0.0, "rad", f"rotation of the {what} (positive when driven)"),
-        Var(f"{p}.w", OUTPUT, "Real", 0.0, "rad/s", f"speed of the {what}"),
-        Var(f"{p}.a", OUTPUT, "Real", 0.0, "rad/s2", f"angular acceleration of the {what}"),
-        Var(f"{p}.t", OUTPUT, "Real", 0.0, "s", "time at which phi, w, a hold (connect to the far body's t_far)"),
-        Var(f"{p}.tau_coupling", OUTPUT, "Real", 0.0, "N.m", f"torque of the connected shaft (or the explicit torque) on the {what} now"),
-    )
-
-
-def _step_refused():
-    """gearcore.base.errors.StepRefused, imported once (gearcore is bundled or the host's)."""
-    global _STEP_REFUSED
-    if _STEP_REFUSED is None:
-        from gearcore.base.errors import StepRefused
-        _STEP_REFUSED = StepRefused
-    return _STEP_REFUSED
-
-
-_STEP_REFUSED = None
+        return complete(super().to_xml(model_options), self.all_variables(), self.FEEDTHROUGH)
 
 
 def require_packages(missing) -> None:
@@ -1064,165 +704,3 @@ def require_packages(missing) -> None:
     raise ValueError(f"the host's Python ({sys.executable}, {sys.version.split()[0]}) cannot import "
                      f"{name!r} ({missing}); the FMU needs numpy, scipy and numba installed there "
                      "(documentation/externalDependencies.txt)")
-
-
-def sensor_variable(cutoff=7680.0):
-    """The sensor-filter parameter of a body FMU (the reference engine's sensor model)."""
-    return Var("sensor_cutoff", PARAMETER, "Real", cutoff, "Hz",
-               "cutoff of the sensor model on the measured outputs: a causal 6th-order Butterworth "
-               "run at every RK4 sub-step on each output's mean over the sub-step, so that sampling "
-               "them does not alias (gearcore's reference engine applies the same); 0.3 x your "
-               "sample rate, 0 for plain point values, else at least 1 Hz (a step whose RK4 "
-               "sub-step h has cutoff x h < 1e-6 is refused: the filter would be singular)", 0.0)
-
-
-def measured_port_vars(p, what):
-    return (
-        Var(f"{p}.w_measured", OUTPUT, "Real", 0.0, "rad/s", f"speed of the {what} through the sensor filter (for sampling)"),
-        Var(f"{p}.a_measured", OUTPUT, "Real", 0.0, "rad/s2", f"angular acceleration of the {what} through the sensor filter (for sampling)"),
-    )
-
-
-def read_ports(values, ports, force, stiffness, damping, anchor):
-    """Fill the coupling arrays of a body's DOFs from the port inputs (in place: the body
-    model's :attr:`~gearcore.dynamics.coupled.CoupledModel.ports`).
-
-    ``ports`` holds per DOF the input names (f, c, d) of a translation or
-    (tau, c, d, phi_far, w_far, a_far, t_far) of a rotation.
-    """
-    for i, names in enumerate(ports):
-        k = values[names[1]]
-        c = values[names[2]]
-        stiffness[i] = k
-        damping[i] = c
-        if k != 0.0 or c != 0.0:
-            force[i] = 0.0
-            if len(names) > 3:
-                anchor[i, 0] = values[names[6]]
-                anchor[i, 1] = values[names[3]]
-                anchor[i, 2] = values[names[4]]
-                anchor[i, 3] = values[names[5]]
-            else:
-                anchor[i] = 0.0  # bearing: the housing is fixed
-        else:
-            force[i] = values[names[0]]
-            anchor[i] = 0.0
-
-
-def coupling_warnings(slave, ports, far_names):
-    """One logged warning per port whose wiring cannot couple stably or is ambiguous."""
-    from pythonfmu.enums import Fmi2Status
-
-    v = slave.values
-    for names, far in zip(ports, far_names):
-        p = names[0].rsplit(".", 1)[0]
-        k, c, f = v[names[1]], v[names[2]], v[names[0]]
-        if k == 0.0 and c == 0.0:
-            if f != 0.0:
-                slave.log(f"{slave.instance_name}: {p} is coupled explicitly ({names[0]} only, {p}.c = {p}.d = 0): "
-                          f"stable only for a soft element at a small step; for any step "
-                          + COUPLING_HINT.format(p=p, far=far), Fmi2Status.warning)
-        else:
-            if f != 0.0:
-                slave.log(f"{slave.instance_name}: {names[0]} = {f!r} is ignored: {p}.c or {p}.d is set, so the "
-                          f"{p} computes the compliance force itself", Fmi2Status.warning)
-            if len(names) > 3 and all(v[n] == 0.0 for n in names[3:]):
-                slave.log(f"{slave.instance_name}: {p}.c is set but {p}.phi_far, w_far, a_far, t_far are all 0: "
-                          + COUPLING_HINT.format(p=p, far=far), Fmi2Status.warning)
-
-
-# --- rotor bodies (Motor and Load FMUs) --------------------------------------------------
-# One base for both slaves.  (While pythonfmu 0.7 re-executed the slave scripts themselves,
-# a slave class without methods of its own crashed the host at its second instantiation;
-# the entry script, slave_entry, removed that cause.)
-
-#: The FMU offers no "curve" law: a torque-speed table has no place among scalar parameters.
-LAWS = "constant_torque | speed_control | induction | polynomial"
-_LAW = next(f for f in TorqueLaw.FIELDS if f.fmu == "law")
-_ROTOR_PORT = ("flange.tau", "flange.c", "flange.d", "flange.phi_far", "flange.w_far", "flange.a_far",
-               "flange.t_far")
-
-
-def rotor_variables(inertia, law, torque, speed, role):
-    """Variables of a rotor FMU (role: 'driving' for the Motor, 'resisting' for the Load);
-    the parameters from the Motor / Load and TorqueLaw declarations, with these start values."""
-    starts = {"law": law, "torque": torque, "speed": speed, "kp": 1.0, "ki": 10.0, "torque_limit": 1.0e6}
-    return (
-        field_var(ROTOR_INERTIA, inertia),
-        *[field_var(f, starts.get(f.fmu), description=f"{role} {f.description}, one of {LAWS}" if f.fmu == "law" else None)
-          for f in TorqueLaw.FIELDS if f.fmu],
-        Var("flange.phi_start", PARAMETER, "Real", 0.0, "rad", "initial rotation"),
-        Var("flange.w_start", PARAMETER, "Real", speed, "rad/s", "initial speed"),
-        sensor_variable(),
-        *rotational_port_vars("flange", "rotor"),
-        *measured_port_vars("flange", "rotor"),
-        Var("law_torque", OUTPUT, "Real", 0.0, "N.m", f"{role} torque of the law (through the sensor filter)"),
-    )
-
-
-class RotorSlave(GearcoreSlave):
-    """A rotor body FMU (Motor, Load): J w' = SIGN T_law(w) + tau_shaft (gearcore RotorModel);
-    a subclass gives its VARIABLES (:func:`rotor_variables`) and SIGN."""
-
-    SIGN = 1.0
-
-    def build(self):
-        try:
-            from gearcore.dynamics.coupled import RotorModel
-        except ImportError as exc:
-            require_packages(exc)
-
-        v = self.values
-        self.require(_LAW.from_fmu(v["law"]) != "curve", "law", v["law"],
-                     f"the FMU offers {LAWS} (a torque-speed curve has no table input here)")
-        try:
-            law = TorqueLaw(**field_kwargs(v, TorqueLaw.FIELDS))
-            ROTOR_INERTIA.check(v["inertia"])
-        except ValueError as exc:
-            raise ValueError(fmi_names(str(exc), TorqueLaw.FIELDS)) from None
-        self.body = RotorModel(v["inertia"], law, self.SIGN)
-        self.body.set_state([v["flange.phi_start"]], [v["flange.w_start"]])
-        self._warned = False
-        read_ports(v, (_ROTOR_PORT,), *self.body.ports)
-        self.body.couple_ports()
-        self.body.set_sensor(v["sensor_cutoff"])
-
-    def step(self, t, h):
-        if not self._warned:
-            self._warned = True
-            coupling_warnings(self, [_ROTOR_PORT], ["flange phi, w, a, t"])
-        read_ports(self.values, (_ROTOR_PORT,), *self.body.ports)
-        self.body.advance_ports(h)
-
-    def update_outputs(self):
-        v = self.values
-        b = self.body
-        v["flange.phi"], v["flange.w"] = float(b.q[0]), float(b.v[0])
-        v["flange.a"] = float(b.acceleration[0])
-        v["flange.t"] = b.time
-        v["flange.tau_coupling"] = b.coupling_force(0)
-        sens = b.sensor
-        v["flange.w_measured"] = float(sens.y[0, 1])
-        v["flange.a_measured"] = float(sens.acc[0, 0])
-        v["law_torque"] = float(sens.src[0, 0])
-
-    # the fast step (GearcoreSlave._arm_fast): update_outputs, declared
-    def fast_model(self):
-        return self.body
-
-    def fast_ports(self):
-        return [_ROTOR_PORT]
-
-    def fast_outputs(self):
-        from gearcore.dynamics import kernel as K
-
-        return [("flange.phi", K.OUT_Q, 0), ("flange.w", K.OUT_V, 0), ("flange.a", K.OUT_ACC, 0),
-                ("flange.t", K.OUT_TIME, 0), ("flange.tau_coupling", K.OUT_COUPLING, 0),
-                ("flange.w_measured", K.OUT_SENSOR_Y, 1), ("flange.a_measured", K.OUT_SENSOR_ACC, 0),
-                ("law_torque", K.OUT_SENSOR_SRC, 0)]
-
-    def internal_state(self):
-        return {"model": self.body.snapshot()}
-
-    def restore_internal_state(self, s):
-        self.body.restore(s["model"])
