@@ -45,6 +45,8 @@ def sensor_variable(cutoff=7680.0):
 
 
 def measured_port_vars(p, what):
+    """The sensor outputs of port ``p`` (a flange of ``what``): its speed and acceleration
+    through the sensor filter, for sampling."""
     return (
         Var(f"{p}.w_measured", OUTPUT, "Real", 0.0, "rad/s", f"speed of the {what} through the sensor filter (for sampling)"),
         Var(f"{p}.a_measured", OUTPUT, "Real", 0.0, "rad/s2", f"angular acceleration of the {what} through the sensor filter (for sampling)"),

@@ -295,6 +295,7 @@ class GearcoreSlave(Fmi2Slave):
     # Fast paths for the calls a master makes every step: pythonfmu's generic versions go
     # through a lambda and a type check per variable.
     def get_real(self, vrs):
+        """fmi2GetReal: the values of ``vrs``, refreshed from the shared block where the shim forwarded the call."""
         if self._shared is not None:  # the shim forwards a fed output read after an input changed
             self._pull_inputs()
             try:
@@ -316,6 +317,8 @@ class GearcoreSlave(Fmi2Slave):
             return super().get_real(vrs)  # raises pythonfmu's TypeError for a non-Real
 
     def set_real(self, vrs, reals):
+        """fmi2SetReal: inputs are stored, and one out of its range or not finite makes the next
+        step check them and refuse it by name; any other reference takes the generic path."""
         settable, values = self._settable, self.values
         for vr, x in zip(vrs, reals):
             entry = settable.get(vr)
@@ -355,6 +358,7 @@ class GearcoreSlave(Fmi2Slave):
 
     # --- FMI calls ---------------------------------------------------------------------
     def exit_initialization_mode(self):
+        """fmi2ExitInitializationMode: check the parameters and build the model, or log why not."""
         # A bad parameter (or a package missing from the host) is logged as one line with
         # status fmi2Error (the guard shim passes it on even with logging off), sets the
         # output "failed", and every step is then refused (fmi2Discard, after which
@@ -383,6 +387,7 @@ class GearcoreSlave(Fmi2Slave):
             self.log(self._failure, Fmi2Status.error)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        """fmi2DoStep: the compiled fast step where it applies, else the checked Python step."""
         if self._shared is None:
             return self._do_step(current_time, step_size)
         fast = self._fast.get(step_size)
@@ -692,6 +697,7 @@ class GearcoreSlave(Fmi2Slave):
 
     # --- model description ----------------------------------------------------------------
     def to_xml(self, model_options=dict()):
+        """pythonfmu's modelDescription.xml, completed from the declared variables."""
         return complete(super().to_xml(model_options), self.all_variables(), self.FEEDTHROUGH)
 
 
