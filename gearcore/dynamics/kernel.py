@@ -20,6 +20,7 @@ from pathlib import Path
 import numba as nb
 import numpy as np
 
+from ..base.jit import CACHE
 from .laws import LAW_CURVE, curve_torque, mesh_force, periodic_lookup, spring_damper, torque_law
 
 
@@ -30,6 +31,8 @@ def _invalidate_stale_cache() -> None:
     component laws would silently keep running the old compiled kernel.  A stamp of both
     files' contents next to the cache forces a recompile when either changes.
     """
+    if not CACHE:  # numba neither reads nor writes its cache (gearcore.base.jit)
+        return
     here = Path(__file__).resolve()
     cache = here.parent / "__pycache__"
     digest = hashlib.sha256(here.read_bytes() + (here.parent / "laws.py").read_bytes()).hexdigest()
@@ -47,7 +50,7 @@ def _invalidate_stale_cache() -> None:
 
 _invalidate_stale_cache()
 
-_JIT = dict(cache=True, nogil=True)
+_JIT = dict(cache=CACHE, nogil=True)
 
 STATUS_OK = 0
 STATUS_DIVERGED = 1

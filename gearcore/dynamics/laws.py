@@ -18,7 +18,9 @@ import math
 import numba as nb
 import numpy as np
 
-_JIT = dict(cache=True, nogil=True, inline="always")
+from ..base.jit import CACHE
+
+_JIT = dict(cache=CACHE, nogil=True, inline="always")
 
 # torque-law codes (Motor and Load share them)
 LAW_CONSTANT = 0        # T = p0
