@@ -140,12 +140,17 @@ def test_worker_and_client_killed_then_resumed(tmp_path, cluster):
     a.communicate(timeout=30)
     before = recorded()
     assert 5 <= len(before) < RUNS, before
-    # consistent as the killed client left it, read by plain pandas (a kill inside a commit's
-    # renames, a window of microseconds, would leave staged records: not here)
+    # consistent as the killed client left it, read by plain pandas.  A kill inside a commit
+    # (store.Committer: records staged, then the table, then the renames; on a loaded machine
+    # a window of milliseconds) leaves staged records: the table holds all of them or none,
+    # and the resume completes the commit
     import pandas as pd
 
-    assert sorted(pd.read_parquet(out / "runs.parquet")["run_id"]) == sorted(before)
-    assert not list((out / "records").glob(".*"))
+    staged = {q.name[1:-len(".json.staged")] for q in (out / "records").glob(".*")}
+    assert all(q.name.endswith(".json.staged") for q in (out / "records").glob(".*"))
+    table = set(pd.read_parquet(out / "runs.parquet")["run_id"])
+    assert table in (before, before | staged), (sorted(table), sorted(before), sorted(staged))
+    before = table
 
     b = client("B")
     _, err = b.communicate(timeout=120)
@@ -156,6 +161,7 @@ def test_worker_and_client_killed_then_resumed(tmp_path, cluster):
     starts_b = {w[2] for w in entries if w[:2] == ["B", "start"]}
     assert not starts_b & before, "the resumed sweep recomputed stored runs"
     assert recorded() == set(ids)
+    assert not list((out / "records").glob(".*")), "the resume left staged records"
     ds = open_dataset(out)
     assert sorted(ds.runs["run_id"]) == sorted(ids) and set(ds.runs["status"]) == {"ok"}
     man = (out / "manifest.json").read_text()
