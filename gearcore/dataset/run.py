@@ -78,6 +78,8 @@ def run_params(run: RunSpec, desc=None) -> dict:
             p[k] = v
     for k, v in run.variability:
         p[f"variability.{k}"] = v
+    if run.fluctuation_seed is not None:
+        p["fluctuation_seed"] = run.fluctuation_seed
     return p
 
 

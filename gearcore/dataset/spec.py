@@ -38,7 +38,9 @@ scenarios) and/or seeded random draws, optionally with measurement noise::
 
 ``[sweep] replicates = N`` gives N records of every condition; ``noise.snr_dB`` may be a
 list or ``{ start, stop, step }`` (an axis); ``[variability]`` (``seed``, ``params`` as in
-``[random]``) draws keys anew for every record; ``[transfer]`` (``modes``,
+``[random]``) draws keys anew for every record; ``[fluctuation]`` (``component``, ``terms``,
+``amplitude``, ``frequency_range_Hz``, ``seed``) draws a slow load or speed fluctuation for
+every record; ``[transfer]`` (``modes``,
 ``frequency_range_Hz``, ``damping_ratio``, ``seed``) puts a housing transfer path before the
 sensor; ``[split]`` (``train``, ``validation``, ``test``, ``seed``, ``by``) sets the split
 drawn by group; ``tachometer = false`` leaves out the shaft angle and pulse channels
@@ -68,7 +70,7 @@ from ..stiffness.spec import read_toml
 
 #: Folder of the packaged systems.
 SYSTEM_MODELS = Path(__file__).resolve().parents[2] / "system_models"
-TOP_KEYS = {"sweep", "set", "grid", "random", "noise", "variability", "transfer", "split"}
+TOP_KEYS = {"sweep", "set", "grid", "random", "noise", "variability", "fluctuation", "transfer", "split"}
 SWEEP_KEYS = {"name", "system", "engine", "duration_s", "sample_rate_Hz", "signals", "signal",
               "settle_s", "steps_per_sample", "replicates", "tachometer"}
 SPLITS = ("train", "validation", "test")
@@ -248,6 +250,73 @@ class Transfer:
 
 
 @dataclass(frozen=True)
+class Fluctuation:
+    """A slow fluctuation of a Motor's or Load's torque law, drawn anew for every record.
+
+    Each record gets ``terms`` sinusoids of the law's fluctuation
+    ``g(t) = 1 + sum_k a_k sin(2 pi f_k t + phi_k)`` (``TorqueLaw.fluctuation*``): a_k
+    uniform in ``amplitude``, f_k uniform in ``frequency_range_Hz``, phi_k uniform in
+    [0, 360) deg, from the record's own seed (derived from ``seed``, its condition and its
+    replicate; recorded as ``fluctuation_seed``).  The draws are applied as the record's
+    ``<component>.fluctuation<k>_*`` overrides (columns ``variability.<key>``).
+
+    Attributes
+    ----------
+    component : str
+        The Motor or Load whose law fluctuates (its set speed for a speed law, else its torque).
+    terms : int
+        Number of sinusoids, 1 to 3.
+    amplitude : tuple
+        (low, high) of each relative amplitude a_k, with ``terms * high < 1``.
+    frequency_range_Hz : tuple
+        (low, high) of the frequencies, Hz (0 < low <= high; keep them well below the shaft
+        rates: a slow fluctuation).
+    seed : int
+        Base seed.
+    """
+
+    component: str = "load"
+    terms: int = 2
+    amplitude: tuple = (0.01, 0.05)
+    frequency_range_Hz: tuple = (0.5, 5.0)
+    seed: int = 0
+
+    def __post_init__(self):
+        if not isinstance(self.component, str) or not self.component:
+            raise ParameterError("fluctuation.component", self.component, "must name a Motor or Load component")
+        if isinstance(self.terms, bool) or not isinstance(self.terms, int) or not 1 <= self.terms <= 3:
+            raise ParameterError("fluctuation.terms", self.terms, "must be an integer from 1 to 3")
+        a = self.amplitude
+        if len(a) != 2 or not all(_is_number(x) for x in a) or not 0.0 <= a[0] <= a[1] \
+                or not self.terms * a[1] < 1.0:
+            raise ParameterError("fluctuation.amplitude", list(a), f"must be [low, high] with 0 <= low <= high "
+                                 f"and terms x high < 1 (terms = {self.terms}): fractions of the mean")
+        f = self.frequency_range_Hz
+        if len(f) != 2 or not all(_is_number(x) for x in f) or not 0.0 < f[0] <= f[1]:
+            raise ParameterError("fluctuation.frequency_range_Hz", list(f), "must be [low, high] with 0 < low <= high, Hz")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ParameterError("fluctuation.seed", self.seed, "must be an integer >= 0")
+
+    def record_seed(self, condition_id: str, replicate: int) -> int:
+        """The seed of one record's draw: from the base seed, its condition and replicate."""
+        h = hashlib.sha256(f"fluctuation:{self.seed}:{condition_id}:{replicate}".encode())
+        return int(h.hexdigest()[:8], 16)
+
+    def draw(self, seed: int) -> tuple:
+        """The ``(key, value)`` overrides of one record (file units: Hz, deg), from ``seed``."""
+        rng = np.random.default_rng(seed)
+        out = []
+        for k in range(1, self.terms + 1):
+            a = float(rng.uniform(*self.amplitude))
+            f = float(rng.uniform(*self.frequency_range_Hz))
+            ph = float(rng.uniform(0.0, 360.0))
+            out += [(f"{self.component}.fluctuation{k}_amplitude", a),
+                    (f"{self.component}.fluctuation{k}_frequency_Hz", f),
+                    (f"{self.component}.fluctuation{k}_phase_deg", ph)]
+        return tuple(out)
+
+
+@dataclass(frozen=True)
 class Split:
     """Train/validation/test fractions, drawn by group so no group is in two splits.
 
@@ -324,11 +393,14 @@ class RunSpec:
     replicate : int or None
         Index of the repeated record of one condition (None: the sweep has no replicates).
     variability : tuple
-        ``(key, value)`` overrides drawn for this run alone (``[variability]``).
+        ``(key, value)`` overrides drawn for this run alone (``[variability]``, and the
+        ``[fluctuation]`` draws).
     transfer : dict or None
         The housing transfer path applied to the kept signals (``[transfer]``).
     tachometer : bool
         Store each shaft's integrated angle and once-per-revolution pulse.
+    fluctuation_seed : int or None
+        Seed of this run's ``[fluctuation]`` draw (None: no fluctuation).
     split : str or None
         ``train``, ``validation`` or ``test`` (a label, not part of the identity).
     group : str or None
@@ -352,6 +424,7 @@ class RunSpec:
     variability: tuple = ()
     transfer: dict | None = None
     tachometer: bool = False
+    fluctuation_seed: int | None = None
     split: str | None = field(default=None, compare=False)
     group: str | None = field(default=None, compare=False)
 
@@ -374,6 +447,8 @@ class RunSpec:
             ident["transfer"] = self.transfer
         if self.tachometer:
             ident["tachometer"] = True
+        if self.fluctuation_seed is not None:
+            ident["fluctuation_seed"] = self.fluctuation_seed
         return ident
 
     @property
@@ -382,7 +457,7 @@ class RunSpec:
         the noise (level and seed), the variability draws and the transfer path.  Runs of
         one condition share a split, so no condition is in two of them."""
         ident = self.identity()
-        for k in ("replicate", "noise_snr_dB", "noise_seed", "variability", "transfer"):
+        for k in ("replicate", "noise_snr_dB", "noise_seed", "variability", "transfer", "fluctuation_seed"):
             ident.pop(k, None)
         text = json.dumps(ident, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
@@ -460,6 +535,8 @@ class SweepSpec:
         Base seed of those draws (each run's from it, its condition and replicate).
     transfer : Transfer or None
         Housing transfer path applied to the kept signals.
+    fluctuation : Fluctuation or None
+        Slow load or speed fluctuation drawn per record.
     split : Split
         The train/validation/test split.
     """
@@ -487,6 +564,7 @@ class SweepSpec:
     variability_seed: int = 0
     transfer: Transfer | None = None
     split: Split = field(default_factory=Split)
+    fluctuation: Fluctuation | None = None
 
     def __post_init__(self):
         if isinstance(self.replicates, bool) or not isinstance(self.replicates, int) or self.replicates < 1:
@@ -565,6 +643,11 @@ class SweepSpec:
                         rng = np.random.default_rng(int(h.hexdigest()[:8], 16))
                         run = replace(run, variability=tuple(sorted((d.key, d.draw(rng))
                                                                     for d in self.variability)))
+                    if self.fluctuation is not None:  # its own seed: the same draw whatever [variability] holds
+                        fseed = self.fluctuation.record_seed(run.condition_id, rep)
+                        drawn = dict(run.variability)
+                        drawn.update(self.fluctuation.draw(fseed))
+                        run = replace(run, variability=tuple(sorted(drawn.items())), fluctuation_seed=fseed)
                     if self.noise is not None:
                         seed = int(hashlib.sha256(f"{self.noise.seed}:{run.run_id}".encode()).hexdigest()[:8], 16)
                         run = replace(run, noise_seed=seed)
@@ -718,6 +801,28 @@ def parse_sweep(data: dict, base_dir=".", text: str = "", path=None) -> SweepSpe
             if k not in allowed:
                 raise ParameterError(f"transfer.{k}", tr[k], f"unknown key; allowed: {', '.join(allowed)}")
         transfer = Transfer(**{k: tuple(v) if isinstance(v, list) else v for k, v in tr.items()})
+    fluctuation = None
+    if "fluctuation" in data:
+        fl = data["fluctuation"]
+        if not isinstance(fl, dict):
+            raise ParameterError("fluctuation", fl, "must be a table: component, terms, amplitude, "
+                                 "frequency_range_Hz, seed")
+        allowed = ("component", "terms", "amplitude", "frequency_range_Hz", "seed")
+        for k in fl:
+            if k not in allowed:
+                raise ParameterError(f"fluctuation.{k}", fl[k], f"unknown key; allowed: {', '.join(allowed)}")
+        for k in ("amplitude", "frequency_range_Hz"):
+            if k in fl and not isinstance(fl[k], list):
+                raise ParameterError(f"fluctuation.{k}", fl[k], "must be [low, high]")
+        fluctuation = Fluctuation(**{k: tuple(v) if isinstance(v, list) else v for k, v in fl.items()})
+        from ..dynamics.components import Load, Motor
+
+        scen = "healthy" if "healthy" in desc.scenarios else next(iter(desc.scenarios))
+        comps = desc.build(scen).components
+        rotors = sorted(n for n, c in comps.items() if isinstance(c, (Motor, Load)))
+        if fluctuation.component not in rotors:
+            raise ParameterError("fluctuation.component", fluctuation.component,
+                                 f"must be a Motor or Load of {desc.name}: {', '.join(rotors)}")
     split = Split()
     if "split" in data:
         sp = data["split"]
@@ -740,7 +845,8 @@ def parse_sweep(data: dict, base_dir=".", text: str = "", path=None) -> SweepSpe
         draw_count=rnd.get("count", 0) if rnd else 0, draw_seed=seed, noise=noise,
         steps_per_sample=sw.get("steps_per_sample"), text=text, path=Path(path) if path else None,
         replicates=sw.get("replicates", 1), tachometer=sw.get("tachometer", True),
-        variability=tuple(variability), variability_seed=var_seed, transfer=transfer, split=split)
+        variability=tuple(variability), variability_seed=var_seed, transfer=transfer, split=split,
+        fluctuation=fluctuation)
     return spec
 
 

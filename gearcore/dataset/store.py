@@ -473,6 +473,7 @@ def prepare(out, spec, run_ids: list) -> dict:
         "tachometer": spec.tachometer,
         "variability": {"seed": spec.variability_seed,
                         "params": {d.key: {d.kind: list(d.values)} for d in spec.variability}},
+        "fluctuation": None if spec.fluctuation is None else dict(spec.fluctuation.__dict__),
         "transfer": None if spec.transfer is None else {
             "model": spec.transfer.__dict__, "modes": spec.transfer.draw(spec.sample_rate)},
         "split": {"fractions": dict(zip(("train", "validation", "test"), spec.split.fractions)),
@@ -628,6 +629,7 @@ def card(out) -> dict:
         "signals": {s: UNIT_TEXT.get(signal_unit(s), "1") for s in m["signals"]},
         "analysed_signal": m["analysed_signal"], "noise": m["noise"],
         "replicates": m.get("replicates"), "variability": m.get("variability"),
+        "fluctuation": m.get("fluctuation"),
         "transfer": m.get("transfer"), "split": m.get("split"),
         "labels": {"fault_kind": count("fault_kind"), "scenario": count("scenario")},
         "splits": count("split"), "conditions": int(ok["condition_id"].nunique()) if "condition_id" in ok else None,
@@ -663,7 +665,9 @@ def write_card(out) -> dict:
              "(once per revolution) when the sweep keeps the tachometer; its Parquet metadata names "
              "the run id, the sample rate and each channel's unit and description.", "",
              f"Noise (white, per record seed in `noise_seed`): {json.dumps(c['noise'])}.  "
-             f"Variability drawn per record: {json.dumps(c['variability'])}.  Housing transfer path: "
+             f"Variability drawn per record: {json.dumps(c['variability'])}.  Slow load or speed "
+             f"fluctuation drawn per record (seed in `fluctuation_seed`): {json.dumps(c['fluctuation'])}.  "
+             "Housing transfer path: "
              f"{json.dumps(c['transfer'])}.", "",
              "## Layout and loading", "", "```",
              *[f"{k}: {v}" for k, v in c["layout"].items()], "```", "", "```python", *c["load"], "```", "",

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..base.errors import require
+from .components import FLUCTUATION_TERMS
 
 MAX_MESH_DOFS = 8
 #: Largest RK4 step, s, of both engines: 24 sub-steps per sample at 25.6 kHz.  A fixed step
@@ -23,6 +24,9 @@ MAX_MESH_DOFS = 8
 #: 1.1 us (36 per sample): it beats with stage 1 (chipped 2 x GMF1 sidebands 8 dB off).
 MAX_RK4_STEP = 1.65e-6
 _CURVE_PAD = 64
+#: Columns of a torque source's parameter row: the law's 6, then (a, 2 pi f, phi) of each
+#: fluctuation term (TorqueLaw.parameters).
+S_PAR_COLUMNS = 6 + 3 * FLUCTUATION_TERMS
 
 
 def mesh_arrays(stages: dict, index: dict) -> dict:
@@ -67,7 +71,7 @@ def source_arrays(src: list) -> dict:
     ns = len(src)
     a = {"s_dof": np.array([d for _, _, _, d in src], dtype=np.int64),
          "s_code": np.array([law.code for _, law, _, _ in src], dtype=np.int64),
-         "s_par": np.array([law.parameters() for _, law, _, _ in src], dtype=float).reshape(ns, 6),
+         "s_par": np.array([law.parameters() for _, law, _, _ in src], dtype=float).reshape(ns, S_PAR_COLUMNS),
          "s_sign": np.array([sg for _, _, sg, _ in src], dtype=float),
          "s_state": -np.ones(ns, dtype=np.int64),
          "s_cw": np.zeros((ns, _CURVE_PAD)), "s_ct": np.zeros((ns, _CURVE_PAD))}

@@ -30,6 +30,18 @@ except ImportError:  # pragma: no cover - the declarations below still import (F
 LAW_NAMES = {"constant_torque": 0, "speed_control": 1, "curve": 2, "induction": 3, "polynomial": 4}
 
 
+#: Sinusoidal terms of a torque law's slow fluctuation (the kernel's s_par columns 6 to 14).
+FLUCTUATION_TERMS = 3
+_FLUCTUATION_FIELDS = tuple(f for k in range(1, FLUCTUATION_TERMS + 1) for f in (
+    Field(f"fluctuation{k}_amplitude", "1", f"relative amplitude a{k} of the law's slow fluctuation "
+          f"1 + sum a sin(2 pi f t + phi) (set speed of a speed law, else torque)", default=0.0,
+          min=0.0, max=1.0, max_open=True),
+    Field(f"fluctuation{k}_frequency", "Hz", f"frequency f{k} of the slow fluctuation", default=0.0,
+          key=f"fluctuation{k}_frequency_Hz", min=0.0),
+    Field(f"fluctuation{k}_phase", "rad", f"phase phi{k} of the slow fluctuation at t = 0", default=0.0,
+          file_unit="deg")))
+
+
 @dataclass(frozen=True)
 class TorqueLaw:
     """Torque of a motor (driving) or load (resisting) as a function of its speed.
@@ -64,6 +76,14 @@ class TorqueLaw:
         Quadratic speed coefficient, N.m.s^2/rad^2 (polynomial).
     curve_speed, curve_torque : tuple
         Torque-speed table, rad/s and N.m (curve).
+    fluctuation1_amplitude, fluctuation2_amplitude, fluctuation3_amplitude : float
+        Relative amplitudes a_k of a slow fluctuation g(t) = 1 + sum_k a_k sin(2 pi f_k t +
+        phi_k) of the law (0: none; their sum below 1).  A speed law (speed_control,
+        induction) has its set speed times g(t), every other law its torque times g(t).
+    fluctuation1_frequency, fluctuation2_frequency, fluctuation3_frequency : float
+        Frequencies f_k of the fluctuation terms, Hz.
+    fluctuation1_phase, fluctuation2_phase, fluctuation3_phase : float
+        Phases phi_k of the fluctuation terms at t = 0, rad.
     """
 
     kind: str = "constant_torque"
@@ -77,6 +97,15 @@ class TorqueLaw:
     quadratic: float = 0.0
     curve_speed: tuple = ()
     curve_torque: tuple = ()
+    fluctuation1_amplitude: float = 0.0
+    fluctuation1_frequency: float = 0.0
+    fluctuation1_phase: float = 0.0
+    fluctuation2_amplitude: float = 0.0
+    fluctuation2_frequency: float = 0.0
+    fluctuation2_phase: float = 0.0
+    fluctuation3_amplitude: float = 0.0
+    fluctuation3_frequency: float = 0.0
+    fluctuation3_phase: float = 0.0
 
     FIELDS: ClassVar[tuple] = (
         Field("kind", "1", "torque law", type="String", default="constant_torque",
@@ -101,10 +130,15 @@ class TorqueLaw:
               default=(), file_unit="rpm"),
         Field("curve_torque", "N.m", "torques of the torque-speed table (curve)", type="RealList",
               default=(), key="curve_torque_N_m"),
+        *_FLUCTUATION_FIELDS,
     )
 
     def __post_init__(self):
         check_fields(self, self.FIELDS)
+        amplitude = sum(a for a, _, _ in self.fluctuation_terms())
+        # g(t) > 0 at all times: the set speed or torque never reverses
+        require(amplitude < 1.0, "fluctuation1_amplitude", self.fluctuation1_amplitude,
+                f"the fluctuation amplitudes must sum to < 1 (they sum to {amplitude:.6g})")
         if self.kind == "speed_control":
             require(self.speed > 0, "speed", self.speed, "must be > 0 rad/s for speed control")
             require(self.kp > 0, "kp", self.kp, "must be > 0 N.m.s/rad for speed control")
@@ -126,16 +160,25 @@ class TorqueLaw:
     def code(self) -> int:
         return LAW_NAMES[self.kind]
 
+    def fluctuation_terms(self) -> tuple:
+        """(a_k, f_k in Hz, phi_k in rad) of the slow fluctuation's terms."""
+        return tuple((getattr(self, f"fluctuation{k}_amplitude"), getattr(self, f"fluctuation{k}_frequency"),
+                      getattr(self, f"fluctuation{k}_phase")) for k in range(1, FLUCTUATION_TERMS + 1))
+
     def parameters(self) -> np.ndarray:
-        """Packed parameters for :func:`gearcore.dynamics.laws.torque_law`."""
+        """Packed parameters: 6 for :func:`gearcore.dynamics.laws.torque_law`, then the
+        fluctuation's (a_k, 2 pi f_k, phi_k) for :func:`gearcore.dynamics.laws.fluctuation`."""
         lim = self.torque_limit if math.isfinite(self.torque_limit) else 1e300
         if self.kind == "speed_control":
-            return np.array([self.speed, self.kp, self.torque, lim, self.ki, 0.0])
-        if self.kind == "induction":
-            return np.array([self.speed, self.torque_limit, self.breakdown_slip, 0, 0, 0.0])
-        if self.kind == "polynomial":
-            return np.array([self.torque, self.viscous, self.quadratic, 0, 0, 0.0])
-        return np.array([self.torque, 0, 0, 0, 0, 0.0])
+            law = [self.speed, self.kp, self.torque, lim, self.ki, 0.0]
+        elif self.kind == "induction":
+            law = [self.speed, self.torque_limit, self.breakdown_slip, 0, 0, 0.0]
+        elif self.kind == "polynomial":
+            law = [self.torque, self.viscous, self.quadratic, 0, 0, 0.0]
+        else:
+            law = [self.torque, 0, 0, 0, 0, 0.0]
+        fl = [x for a, f, ph in self.fluctuation_terms() for x in (a, 2.0 * math.pi * f, ph)]
+        return np.array(law + fl, dtype=float)
 
     def curve(self):
         if self.kind == "curve":

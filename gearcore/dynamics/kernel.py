@@ -20,7 +20,7 @@ from pathlib import Path
 import numba as nb
 import numpy as np
 
-from .laws import LAW_CURVE, curve_torque, mesh_force, periodic_lookup, spring_damper, torque_law
+from .laws import LAW_CURVE, curve_torque, fluctuation, mesh_force, periodic_lookup, spring_damper, torque_law
 
 
 def _invalidate_stale_cache() -> None:
@@ -231,11 +231,14 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
             d = s_dof[s]
             st = s_state[s]
             integ = tmp[2 * n + st] if st >= 0 else 0.0
+            # the law's slow fluctuation at this RK4 stage's own time te
+            g = fluctuation(te, (s_par[s, 6], s_par[s, 7], s_par[s, 8], s_par[s, 9], s_par[s, 10],
+                                 s_par[s, 11], s_par[s, 12], s_par[s, 13], s_par[s, 14]))
             if s_code[s] == LAW_CURVE:  # its table's slices are counted references: not on the common path
-                tq, di = curve_torque(s_cw[s], s_ct[s], tmp[n + d]), 0.0
+                tq, di = g * curve_torque(s_cw[s], s_ct[s], tmp[n + d]), 0.0
             else:
                 tq, di = torque_law(s_code[s], (s_par[s, 0], s_par[s, 1], s_par[s, 2], s_par[s, 3],
-                                                s_par[s, 4], s_par[s, 5]), tmp[n + d], integ, te)
+                                                s_par[s, 4], s_par[s, 5]), tmp[n + d], integ, te, g)
             f[d] += s_sign[s] * tq
             p_src += s_sign[s] * tq * tmp[n + d]
             so[s] = tq

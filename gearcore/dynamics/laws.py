@@ -94,7 +94,25 @@ def mesh_force(k, c, lam, lam_dot, b):
 
 
 @nb.njit(**_JIT)
-def torque_law(code, p, w, integ, t):
+def fluctuation(t, q):
+    """Slow fluctuation factor g(t) = 1 + sum_k a_k sin(w_k t + phi_k) of a torque law.
+
+    ``q`` is the tuple (a_1, w_1, phi_1, a_2, w_2, phi_2, a_3, w_3, phi_3), w_k = 2 pi f_k
+    in rad/s.  A term with a_k = 0 is skipped, so a law without fluctuation gets exactly 1.0
+    (and its torque is bit for bit the unmodulated one).
+    """
+    g = 1.0
+    if q[0] != 0.0:
+        g += q[0] * math.sin(q[1] * t + q[2])
+    if q[3] != 0.0:
+        g += q[3] * math.sin(q[4] * t + q[5])
+    if q[6] != 0.0:
+        g += q[6] * math.sin(q[7] * t + q[8])
+    return g
+
+
+@nb.njit(**_JIT)
+def torque_law(code, p, w, integ, t, g):
     """Torque of a motor or load law and the rate of its controller state.
 
     Parameters
@@ -113,15 +131,19 @@ def torque_law(code, p, w, integ, t):
         Controller state (integral of the speed error), rad.
     t : float
         Time, s.
+    g : float
+        Slow fluctuation factor (:func:`fluctuation`, 1: none): the set speed of a speed
+        law (speed control, induction: a fluctuating speed command or supply frequency) is
+        ``g p0``, the torque of every other law ``g`` times its torque.
 
     Returns
     -------
     torque, d_integ : float
     """
     if code == LAW_CONSTANT:
-        return p[0], 0.0
+        return g * p[0], 0.0
     if code == LAW_SPEED_CONTROL:
-        err = p[0] - w
+        err = g * p[0] - w
         tq = p[2] + p[1] * err + p[4] * integ
         lim = p[3]
         if tq > lim:
@@ -130,16 +152,16 @@ def torque_law(code, p, w, integ, t):
             return -lim, 0.0 if err < 0 else err
         return tq, err
     if code == LAW_INDUCTION:
-        ws = p[0]
+        ws = g * p[0]
         s = (ws - w) / ws
         sb = p[2]
         if abs(s) < 1e-12:
             return 0.0, 0.0
         return 2.0 * p[1] / (s / sb + sb / s), 0.0
     if code == LAW_RAMP:
-        return p[0] + p[1] * t, 0.0
+        return g * (p[0] + p[1] * t), 0.0
     # LAW_POLYNOMIAL
-    return p[0] + p[1] * w + p[2] * w * abs(w), 0.0
+    return g * (p[0] + p[1] * w + p[2] * w * abs(w)), 0.0
 
 
 @nb.njit(**_JIT)

@@ -153,7 +153,8 @@ class ReferenceModel:
             if self.s_code[s] == LAW_CURVE:
                 tq = curve_torque.py_func(self.s_cw[s], self.s_ct[s], speed[d])
             else:
-                tq, _ = torque_law.py_func(self.s_code[s], tuple(self.s_par[s]), speed[d], 0.0, 0.0)
+                # the operating point is the mean one: no fluctuation (g = 1)
+                tq, _ = torque_law.py_func(self.s_code[s], tuple(self.s_par[s, :6]), speed[d], 0.0, 0.0, 1.0)
             src_torque[s] = tq
             if d != motor:
                 F[d] += self.s_sign[s] * tq

@@ -81,3 +81,29 @@ def test_motor_speed_control_limit_and_anti_windup(slave):
     # anti-windup: no overshoot beyond 5 % of the speed lost (a wound-up integral of the
     # 0.2 s at the limit would overshoot by far more)
     assert ws.max() - w_ref < 0.05 * (w_ref - w_sat)
+
+
+def test_load_fluctuating_torque_follows_the_integral_of_its_sines(slave):
+    # a load T0 (1 + sum a_k sin(2 pi f_k t + phi_k)) against a flange torque T0: the rotor
+    # feels -T0 sum a_k sin(...), so w(t) = w0 + T0 sum a_k / (J W_k) (cos(W_k t + phi_k) - cos phi_k)
+    J, T0, w0 = 0.006, 2.0, 50.0
+    terms = ((0.05, 3.0, 0.4), (0.03, 7.5, 2.1), (0.02, 1.2, -1.0))
+    start = {"law": "constant_torque", "inertia": J, "torque": T0, "flange.w_start": w0, "flange.tau": T0,
+             "sensor_cutoff": 0.0}
+    for k, (a, f, ph) in enumerate(terms, start=1):
+        start.update({f"fluctuation{k}_amplitude": a, f"fluctuation{k}_frequency": f, f"fluctuation{k}_phase": ph})
+    s = slave("Load")
+    s.initialize(start)
+    g0 = 1.0 + sum(a * math.sin(ph) for a, _, ph in terms)
+    assert s.get("law_torque") == pytest.approx(T0 * g0, rel=1e-12)
+    ts, ws = [], []
+    for i in range(200):
+        s.step(1e-3)
+        ts.append((i + 1) * 1e-3)
+        ws.append(s.get("flange.w"))
+    t = np.array(ts)
+    expected = w0 + sum(T0 * a / (J * 2 * np.pi * f) * (np.cos(2 * np.pi * f * t + ph) - np.cos(ph))
+                        for a, f, ph in terms)
+    # 1e-9 of the 1.4 rad/s swing: RK4 on slow sines is exact to round-off; the law read at
+    # the sub-step's start instead of each stage's time is 2.4e-5 off (tests/dynamics/test_fluctuation.py)
+    assert np.abs(np.array(ws) - expected).max() < 1e-9 * np.ptp(expected)
