@@ -27,18 +27,24 @@ _CURVE_PAD = 64
 #: Columns of a torque source's parameter row: the law's 6, then (a, 2 pi f, phi) of each
 #: fluctuation term (TorqueLaw.parameters).
 S_PAR_COLUMNS = 6 + 3 * FLUCTUATION_TERMS
+#: Leading columns of a mesh's transmission-error row: (a, h z_1, phase) of the harmonic and
+#: (z_p, z_g) of the pitch deviations that follow (laws.pitch_error; z_p = 0: none).
+TE_COLUMNS = 5
 
 
 def mesh_arrays(stages: dict, index: dict) -> dict:
     """Kernel arrays of the gear meshes (stage name -> GearStage; DOF name -> index)."""
     nm = len(stages)
     ntab = max([st.table.pinion_angle.size for st in stages.values()] + [2])
+    pitch = [st.pitch_deviations() for st in stages.values()]
+    nte = TE_COLUMNS + max([sum(st.teeth) for st, (dp, dg) in zip(stages.values(), pitch) if dp.size or dg.size]
+                           + [0])
     a = {"m_idx": -np.ones((nm, MAX_MESH_DOFS), dtype=np.int64), "m_coef": np.zeros((nm, MAX_MESH_DOFS)),
          "m_ang": np.zeros(nm, dtype=np.int64), "m_n": np.zeros(nm, dtype=np.int64),
          "m_rotp": np.zeros(nm, dtype=np.int64), "m_rotg": np.zeros(nm, dtype=np.int64),
          "m_tab": np.zeros((nm, ntab)), "m_arm1": np.zeros((nm, ntab)), "m_arm2": np.zeros((nm, ntab)),
          "m_period": np.zeros(nm), "m_damp_mode": np.zeros(nm, dtype=np.int64), "m_damp": np.zeros(nm),
-         "m_b": np.zeros(nm), "m_te": np.zeros((nm, 3)), "m_fric": np.zeros(nm), "m_mean_k": np.zeros(nm)}
+         "m_b": np.zeros(nm), "m_te": np.zeros((nm, nte)), "m_fric": np.zeros(nm), "m_mean_k": np.zeros(nm)}
     for m, (name, st) in enumerate(stages.items()):
         coef = st.line_of_action_coefficients()
         for k, ((gear, d), v) in enumerate(coef.items()):
@@ -62,7 +68,13 @@ def mesh_arrays(stages: dict, index: dict) -> dict:
         else:
             a["m_damp"][m] = st.damping_constant()
         a["m_b"][m] = 0.5 * st.backlash
-        a["m_te"][m] = (st.te_amplitude, st.te_harmonic * st.teeth[0], st.te_phase)
+        a["m_te"][m, :3] = (st.te_amplitude, st.te_harmonic * st.teeth[0], st.te_phase)
+        dp, dg = pitch[m]
+        if dp.size or dg.size:  # laws.pitch_error reads this row: z_p, z_g, then both tables
+            zp, zg = st.teeth
+            a["m_te"][m, 3:5] = zp, zg
+            a["m_te"][m, TE_COLUMNS:TE_COLUMNS + zp] = dp if dp.size else 0.0
+            a["m_te"][m, TE_COLUMNS + zp:TE_COLUMNS + zp + zg] = dg if dg.size else 0.0
     return a
 
 

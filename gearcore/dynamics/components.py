@@ -351,6 +351,11 @@ class GearStage:
         Coulomb tooth-friction coefficient mu (seed 003 friction torques).
     points_per_mesh : int
         Samples per mesh period of the stiffness table.
+    pinion_pitch_error_rms, gear_pitch_error_rms : float
+        RMS of each gear's random cumulative pitch deviations, m along the line of action
+        (0: none; :meth:`pitch_deviations`).
+    pitch_error_seed : int
+        Seed of those deviations.
     """
 
     stiffness: MeshStiffnessModel
@@ -368,6 +373,9 @@ class GearStage:
     te_phase: float = 0.0
     friction: float = 0.0
     points_per_mesh: int = POINTS_PER_MESH.default
+    pinion_pitch_error_rms: float = 0.0
+    gear_pitch_error_rms: float = 0.0
+    pitch_error_seed: int = 0
 
     kind: ClassVar[str] = "GearStage"
     #: Every field but ``stiffness`` (the pair, material and faults: gearcore.stiffness.spec, faults FIELDS).
@@ -394,6 +402,11 @@ class GearStage:
         Field("friction", "1", "Coulomb tooth-friction coefficient mu (seed 003)", default=0.0,
               key="friction_coefficient", min=0.0, max=0.5, max_open=True),
         POINTS_PER_MESH,
+        *[Field(f"{g}_pitch_error_rms", "m", f"RMS of the {g}'s random cumulative pitch deviations along "
+                f"the line of action (one per tooth, seeded; 0: none)", default=0.0, file_unit="um", min=0.0)
+          for g in ("pinion", "gear")],
+        Field("pitch_error_seed", "1", "seed of the random pitch deviations", type="Integer", default=0,
+              min=0, max=2 ** 31 - 1),
     )
 
     def __post_init__(self):
@@ -428,6 +441,28 @@ class GearStage:
     @property
     def teeth(self) -> tuple:
         return self.stiffness.teeth
+
+    def pitch_deviations(self) -> tuple:
+        """Cumulative pitch deviation of each tooth of the pinion and of the gear, m along the
+        line of action (an empty array for a gear without pitch error).
+
+        Single pitch deviations are drawn independent and Gaussian
+        (``numpy.random.default_rng([pitch_error_seed, g])``, g = 0 pinion, 1 gear), their
+        mean removed so that they close round the gear; their running sum, mean removed and
+        scaled to the gear's RMS, is the cumulative deviation of teeth 0 to z - 1 (a closed
+        random walk: its long-wave content, the shaft orders 1, 2, ..., dominates, as in the
+        cumulative pitch deviations ISO 1328-1 measures).
+        """
+        out = []
+        for g, (z, rms) in enumerate(zip(self.teeth, (self.pinion_pitch_error_rms, self.gear_pitch_error_rms))):
+            if rms == 0.0:
+                out.append(np.zeros(0))
+                continue
+            f = np.random.default_rng([self.pitch_error_seed, g]).standard_normal(int(z))
+            cum = np.cumsum(f - f.mean())
+            cum -= cum.mean()
+            out.append(cum * (rms / math.sqrt(float(np.mean(cum * cum)))))
+        return tuple(out)
 
     @property
     def base_radii(self) -> tuple:

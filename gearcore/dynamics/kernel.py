@@ -20,7 +20,8 @@ from pathlib import Path
 import numba as nb
 import numpy as np
 
-from .laws import LAW_CURVE, curve_torque, fluctuation, mesh_force, periodic_lookup, spring_damper, torque_law
+from .laws import (LAW_CURVE, curve_torque, fluctuation, mesh_force, periodic_lookup, pitch_error, spring_damper,
+                   torque_law)
 
 
 def _invalidate_stale_cache() -> None:
@@ -197,6 +198,10 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
             theta = tmp[m_ang[m]]
             omega = tmp[n + m_ang[m]]
             ev, evd, _ = _te(m_te[m, 0], m_te[m, 1], m_te[m, 2], theta, omega, 0.0)
+            if m_te[m, 3] != 0.0:  # per-tooth pitch deviations of either gear
+                pe, ped, _ = pitch_error(m_te, m, theta, omega, 0.0, tmp[m_rotg[m]], tmp[n + m_rotg[m]], 0.0)
+                ev += pe
+                evd += ped
             lam -= ev
             lamd -= evd
             km, slope = periodic_lookup(m_tab, m, m_n[m], m_period[m], theta)
@@ -287,6 +292,11 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
                     acc += m_coef[m, a] * kk[0, n + d]
             dang = m_ang[m]
             _, _, edd = _te(m_te[m, 0], m_te[m, 1], m_te[m, 2], y[dang], y[n + dang], kk[0, n + dang])
+            if m_te[m, 3] != 0.0:
+                gang = m_rotg[m]
+                _, _, ped = pitch_error(m_te, m, y[dang], y[n + dang], kk[0, n + dang], y[gang], y[n + gang],
+                                        kk[0, n + gang])
+                edd += ped
             for j in range(4):
                 chan[base + 5 * m + j] = mo[m, j]
             chan[base + 5 * m + 4] = acc - edd

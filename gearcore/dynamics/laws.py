@@ -80,6 +80,48 @@ def periodic_lookup(tables, row, n, period, angle):
 
 
 @nb.njit(**_JIT)
+def _tooth_table(te, row, start, z, angle, rate, accel):
+    """One gear's share of :func:`pitch_error`: the deviations ``te[row, start:start + z]``."""
+    step = 2.0 * math.pi / z
+    a = angle - 2.0 * math.pi * math.floor(angle / (2.0 * math.pi))
+    pos = a / step
+    i = int(pos)
+    if i >= z:
+        i = z - 1
+    j = i + 1
+    if j == z:
+        j = 0
+    e0 = te[row, start + i]
+    slope = (te[row, start + j] - e0) / step
+    return e0 + (pos - i) * step * slope, slope * rate, slope * accel
+
+
+@nb.njit(**_JIT)
+def pitch_error(te, row, theta_p, omega_p, alpha_p, theta_g, omega_g, alpha_g):
+    """Transmission error of per-tooth cumulative pitch deviations and its time derivatives.
+
+    Each gear's tooth ``j`` carries its deviation at the gear's angle ``2 pi j / z`` (from
+    the engine's zero angle); between two teeth the deviation is interpolated linearly over
+    the tooth pitch, and the pattern repeats every revolution of that gear, so it excites
+    that gear's shaft orders.  The pinion's and the gear's add, e = e_p(theta_p) +
+    e_g(theta_g), and enter the mesh deflection as the static transmission error does
+    (lambda = sum (d lambda / d q) q - e).
+
+    ``te[row]`` is the kernel's transmission-error row: ``te[row, 3]``, ``te[row, 4]`` the
+    tooth counts z_p, z_g (0: no pitch error), then z_p pinion and z_g gear deviations (m).
+    Returns ``(e, de/dt, d2e/dt2)`` with the second derivative the slope times the angular
+    acceleration (the kinks at the teeth are not resolved).
+    """
+    zp = int(te[row, 3])
+    if zp == 0:
+        return 0.0, 0.0, 0.0
+    zg = int(te[row, 4])
+    e1, d1, a1 = _tooth_table(te, row, 5, zp, theta_p, omega_p, alpha_p)
+    e2, d2, a2 = _tooth_table(te, row, 5 + zp, zg, theta_g, omega_g, alpha_g)
+    return e1 + e2, d1 + d2, a1 + a2
+
+
+@nb.njit(**_JIT)
 def mesh_force(k, c, lam, lam_dot, b):
     """Mesh force along the line of action: k f(lambda) + c lambda_dot (seed 001).
 
