@@ -21,7 +21,8 @@ import numba as nb
 import numpy as np
 
 from ..base.jit import CACHE
-from .laws import LAW_CURVE, curve_torque, mesh_force, periodic_lookup, spring_damper, torque_law
+from .laws import (LAW_CURVE, curve_torque, fluctuation, mesh_force, periodic_lookup, pitch_error, spring_damper,
+                   torque_law)
 
 
 def _invalidate_stale_cache() -> None:
@@ -200,6 +201,10 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
             theta = tmp[m_ang[m]]
             omega = tmp[n + m_ang[m]]
             ev, evd, _ = _te(m_te[m, 0], m_te[m, 1], m_te[m, 2], theta, omega, 0.0)
+            if m_te[m, 3] != 0.0:  # per-tooth pitch deviations of either gear
+                pe, ped, _ = pitch_error(m_te, m, theta, omega, 0.0, tmp[m_rotg[m]], tmp[n + m_rotg[m]], 0.0)
+                ev += pe
+                evd += ped
             lam -= ev
             lamd -= evd
             km, slope = periodic_lookup(m_tab, m, m_n[m], m_period[m], theta)
@@ -234,11 +239,14 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
             d = s_dof[s]
             st = s_state[s]
             integ = tmp[2 * n + st] if st >= 0 else 0.0
+            # the law's slow fluctuation at this RK4 stage's own time te
+            g = fluctuation(te, (s_par[s, 6], s_par[s, 7], s_par[s, 8], s_par[s, 9], s_par[s, 10],
+                                 s_par[s, 11], s_par[s, 12], s_par[s, 13], s_par[s, 14]))
             if s_code[s] == LAW_CURVE:  # its table's slices are counted references: not on the common path
-                tq, di = curve_torque(s_cw[s], s_ct[s], tmp[n + d]), 0.0
+                tq, di = g * curve_torque(s_cw[s], s_ct[s], tmp[n + d]), 0.0
             else:
                 tq, di = torque_law(s_code[s], (s_par[s, 0], s_par[s, 1], s_par[s, 2], s_par[s, 3],
-                                                s_par[s, 4], s_par[s, 5]), tmp[n + d], integ, te)
+                                                s_par[s, 4], s_par[s, 5]), tmp[n + d], integ, te, g)
             f[d] += s_sign[s] * tq
             p_src += s_sign[s] * tq * tmp[n + d]
             so[s] = tq
@@ -287,6 +295,11 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
                     acc += m_coef[m, a] * kk[0, n + d]
             dang = m_ang[m]
             _, _, edd = _te(m_te[m, 0], m_te[m, 1], m_te[m, 2], y[dang], y[n + dang], kk[0, n + dang])
+            if m_te[m, 3] != 0.0:
+                gang = m_rotg[m]
+                _, _, ped = pitch_error(m_te, m, y[dang], y[n + dang], kk[0, n + dang], y[gang], y[n + gang],
+                                        kk[0, n + gang])
+                edd += ped
             for j in range(4):
                 chan[base + 5 * m + j] = mo[m, j]
             chan[base + 5 * m + 4] = acc - edd

@@ -82,6 +82,48 @@ def periodic_lookup(tables, row, n, period, angle):
 
 
 @nb.njit(**_JIT)
+def _tooth_table(te, row, start, z, angle, rate, accel):
+    """One gear's share of :func:`pitch_error`: the deviations ``te[row, start:start + z]``."""
+    step = 2.0 * math.pi / z
+    a = angle - 2.0 * math.pi * math.floor(angle / (2.0 * math.pi))
+    pos = a / step
+    i = int(pos)
+    if i >= z:
+        i = z - 1
+    j = i + 1
+    if j == z:
+        j = 0
+    e0 = te[row, start + i]
+    slope = (te[row, start + j] - e0) / step
+    return e0 + (pos - i) * step * slope, slope * rate, slope * accel
+
+
+@nb.njit(**_JIT)
+def pitch_error(te, row, theta_p, omega_p, alpha_p, theta_g, omega_g, alpha_g):
+    """Transmission error of per-tooth cumulative pitch deviations and its time derivatives.
+
+    Each gear's tooth ``j`` carries its deviation at the gear's angle ``2 pi j / z`` (from
+    the engine's zero angle); between two teeth the deviation is interpolated linearly over
+    the tooth pitch, and the pattern repeats every revolution of that gear, so it excites
+    that gear's shaft orders.  The pinion's and the gear's add, e = e_p(theta_p) +
+    e_g(theta_g), and enter the mesh deflection as the static transmission error does
+    (lambda = sum (d lambda / d q) q - e).
+
+    ``te[row]`` is the kernel's transmission-error row: ``te[row, 3]``, ``te[row, 4]`` the
+    tooth counts z_p, z_g (0: no pitch error), then z_p pinion and z_g gear deviations (m).
+    Returns ``(e, de/dt, d2e/dt2)`` with the second derivative the slope times the angular
+    acceleration (the kinks at the teeth are not resolved).
+    """
+    zp = int(te[row, 3])
+    if zp == 0:
+        return 0.0, 0.0, 0.0
+    zg = int(te[row, 4])
+    e1, d1, a1 = _tooth_table(te, row, 5, zp, theta_p, omega_p, alpha_p)
+    e2, d2, a2 = _tooth_table(te, row, 5 + zp, zg, theta_g, omega_g, alpha_g)
+    return e1 + e2, d1 + d2, a1 + a2
+
+
+@nb.njit(**_JIT)
 def mesh_force(k, c, lam, lam_dot, b):
     """Mesh force along the line of action: k f(lambda) + c lambda_dot (seed 001).
 
@@ -96,7 +138,25 @@ def mesh_force(k, c, lam, lam_dot, b):
 
 
 @nb.njit(**_JIT)
-def torque_law(code, p, w, integ, t):
+def fluctuation(t, q):
+    """Slow fluctuation factor g(t) = 1 + sum_k a_k sin(w_k t + phi_k) of a torque law.
+
+    ``q`` is the tuple (a_1, w_1, phi_1, a_2, w_2, phi_2, a_3, w_3, phi_3), w_k = 2 pi f_k
+    in rad/s.  A term with a_k = 0 is skipped, so a law without fluctuation gets exactly 1.0
+    (and its torque is bit for bit the unmodulated one).
+    """
+    g = 1.0
+    if q[0] != 0.0:
+        g += q[0] * math.sin(q[1] * t + q[2])
+    if q[3] != 0.0:
+        g += q[3] * math.sin(q[4] * t + q[5])
+    if q[6] != 0.0:
+        g += q[6] * math.sin(q[7] * t + q[8])
+    return g
+
+
+@nb.njit(**_JIT)
+def torque_law(code, p, w, integ, t, g):
     """Torque of a motor or load law and the rate of its controller state.
 
     Parameters
@@ -115,15 +175,19 @@ def torque_law(code, p, w, integ, t):
         Controller state (integral of the speed error), rad.
     t : float
         Time, s.
+    g : float
+        Slow fluctuation factor (:func:`fluctuation`, 1: none): the set speed of a speed
+        law (speed control, induction: a fluctuating speed command or supply frequency) is
+        ``g p0``, the torque of every other law ``g`` times its torque.
 
     Returns
     -------
     torque, d_integ : float
     """
     if code == LAW_CONSTANT:
-        return p[0], 0.0
+        return g * p[0], 0.0
     if code == LAW_SPEED_CONTROL:
-        err = p[0] - w
+        err = g * p[0] - w
         tq = p[2] + p[1] * err + p[4] * integ
         lim = p[3]
         if tq > lim:
@@ -132,16 +196,16 @@ def torque_law(code, p, w, integ, t):
             return -lim, 0.0 if err < 0 else err
         return tq, err
     if code == LAW_INDUCTION:
-        ws = p[0]
+        ws = g * p[0]
         s = (ws - w) / ws
         sb = p[2]
         if abs(s) < 1e-12:
             return 0.0, 0.0
         return 2.0 * p[1] / (s / sb + sb / s), 0.0
     if code == LAW_RAMP:
-        return p[0] + p[1] * t, 0.0
+        return g * (p[0] + p[1] * t), 0.0
     # LAW_POLYNOMIAL
-    return p[0] + p[1] * w + p[2] * w * abs(w), 0.0
+    return g * (p[0] + p[1] * w + p[2] * w * abs(w)), 0.0
 
 
 @nb.njit(**_JIT)
