@@ -467,14 +467,15 @@ class GearcoreSlave(Fmi2Slave):
         # a call instead of 46; ``args`` keeps the memory its addresses point to alive
         packed = K.pack_port_arrays([a for a in args if isinstance(a, np.ndarray)])
         if packed is not None:
-            return (step, K.port_step_packed, (packed, args[5], args[6], step, step / sub, sub, kr.n), m, args)
-        return (step, K.port_step, args, m, None)
+            return (step, K.port_step_packed, (packed, args[5], args[6], step, step / sub, sub, kr.n), m, args,
+                    K.PORT_OK, K.PORT_NONFINITE)
+        return (step, K.port_step, args, m, None, K.PORT_OK, K.PORT_NONFINITE)
 
     def _fast_step(self, fast):
         """The fast step; None when the Python path must take it (nothing has changed)."""
-        from ...dynamics.kernel import PORT_NONFINITE, PORT_OK
-
-        step, port_step, args, m, arrays = fast
+        # the kernel's status codes come with the arguments: an import statement here would
+        # cost more than the rest of this method
+        step, port_step, args, m, arrays, PORT_OK, PORT_NONFINITE = fast
         if arrays is not None:
             p, law_sources, filtered, step, h, sub, n = args
             code = port_step(p, law_sources, filtered, m.time, step, h, sub, n)
