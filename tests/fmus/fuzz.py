@@ -45,9 +45,11 @@ FMI_TYPES = ("Real", "Integer", "Boolean", "String")
 GOOD_STEPS = (1.0 / 25600, 1e-4, 5e-4)
 WILD_STEPS = (0.0, -1e-4, 10.0, 1e-12, float("nan"), float("inf"), -float("inf"), 1e300, 1e-14, 5e-324, 1e-10)
 #: edge sequences (every sixth, conformant): a first doStep this short, or a sensor_cutoff this
-#: low set before initialization (each once gave NaN outputs for ever with fmi2OK)
+#: low set before initialization (each once gave NaN outputs for ever with fmi2OK), or every
+#: Real input at a huge finite value before the first step (once inf outputs with fmi2OK)
 EDGE_STEPS = (1e-13, 1e-14, 1e-15, 5e-324)
 EDGE_CUTOFFS = (1e-3, 1e-4, 1e-9, 5e-324)
+EDGE_HUGE = (1e308, -1.7e308, 1e300)
 WILD_REALS = (float("nan"), float("inf"), -float("inf"), 1e300, -1e300, 1e-300, 0.0, -0.0, 1e308, -1.7e308,
               5e-324)
 WILD_INTS = (0, -1, 1, 2**31 - 1, -2**31, 7)
@@ -142,9 +144,9 @@ class Sequence:
         self.blobs = []               # serialized states
         self.setup_done = False
         self._before = "instantiated"
-        # every sixth sequence (a conformant one) starts at an edge: alternately a tiny first
-        # step and a tiny sensor cutoff (see EDGE_STEPS), its outputs read right after
-        self.edge = None if index % 6 else ("cutoff", "step")[(index // 6) % 2]
+        # every sixth sequence (a conformant one) starts at an edge: in turn a tiny sensor
+        # cutoff, a tiny first step and huge inputs (see EDGE_STEPS), its outputs read right after
+        self.edge = None if index % 6 else ("cutoff", "step", "huge")[(index // 6) % 3]
         self.first_step = True
 
     # --- argument generators -------------------------------------------------------------
@@ -311,6 +313,15 @@ class Sequence:
         if edge:
             h = r.choice(EDGE_STEPS)
             self.emit(("edge", "step"))
+        if self.edge == "huge" and first and not wild:
+            from fmpy.fmi2 import fmi2Real, fmi2ValueReference
+            ins = [v[0] for v in self.model.vars if v[1] == "Real" and v[2] == "input"]
+            if ins:
+                status, note = self._call("setReal", self.host.dll.fmi2SetReal, self.host.c,
+                                          (fmi2ValueReference * len(ins))(*ins), len(ins),
+                                          (fmi2Real * len(ins))(*[r.choice(EDGE_HUGE) for _ in ins]))
+                self._record("setReal", status, note)
+                self.emit(("edge", "huge"))
         self.first_step = False
         t = self.time if not wild or r.random() < 0.8 else r.choice((0.0, -1.0, float("nan")))
         status, note = self._call("doStep", self.host.dll.fmi2DoStep, self.host.c, t, h, 1)

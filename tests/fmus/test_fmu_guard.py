@@ -694,9 +694,10 @@ def test_fuzz_subset_no_crash_hang_fatal_or_nan(fmu_paths, tmp_path):
         assert s["foreign_states_accepted"] == 0, (kind, s)  # another kind's state is refused
         assert s["statuses"].get("Error", 0) > 0  # the non-conformant calls were refused
         assert s["stepped"] > 0                   # and some sequences got as far as stepping
-        # the edges that once gave NaN outputs with fmi2OK were reached: a first step of
-        # h <= 1e-13 s, and (the bodies) a sensor_cutoff <= 1e-3 Hz, outputs read right after
-        assert s["edge"].get("step", 0) >= 2, (kind, s["edge"])
+        # the edges that once gave NaN or inf outputs with fmi2OK were reached: a first step
+        # of h <= 1e-13 s, (the bodies) a sensor_cutoff <= 1e-3 Hz, and huge finite inputs,
+        # outputs read right after
+        assert s["edge"].get("step", 0) >= 2 and s["edge"].get("huge", 0) >= 1, (kind, s["edge"])
         if kind in ("GearMesh", "Motor", "Load"):
             assert s["edge"].get("cutoff", 0) >= 2, (kind, s["edge"])
 
