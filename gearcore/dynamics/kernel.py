@@ -114,6 +114,16 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
     mo0 = np.empty((nm, 2))          # deflection and its rate at the sub-step's start
     amo = np.empty((nm, 2))          # RK4-weighted means of the mesh force and stiffness
     aso = np.empty(nsrc)
+    nch = chan.shape[0]
+    # The filter states, section-major with the channels contiguous (f_z is channel-major):
+    # the filter then runs one section over all channels at a time, a loop of independent
+    # channels the compiler vectorises, with the section's coefficients in registers.
+    # Each channel's operations stay those of the channel-major loop, in the same order.
+    zl = np.empty((nsec + 1, 2, nch))
+    for c in range(nch):
+        for q in range(nsec + 1):
+            zl[q, 0, c] = f_z[c, q, 0]
+            zl[q, 1, c] = f_z[c, q, 1]
 
     t = t0
     te = t0
@@ -267,34 +277,37 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
                 if not (abs(mo[m, 0]) < lam_limit):
                     bad = True
             if bad:
+                _store_filter(zl, f_z, nsec, nch)
                 return (done - 1) // sub, STATUS_DIVERGED
 
-        # --- the recorded channels at (t, y), from kk[0], mo, so
-        for i in range(nq):
-            chan[i] = y[i]
-        for i in range(n):
-            chan[nq + i] = kk[0, n + i]
-        base = nq + n
-        for m in range(nm):
-            # lambda_ddot = sum coef * q_ddot - e_ddot
-            acc = 0.0
-            for a in range(na):
-                d = m_idx[m, a]
-                if d >= 0:
-                    acc += m_coef[m, a] * kk[0, n + d]
-            dang = m_ang[m]
-            _, _, edd = _te(m_te[m, 0], m_te[m, 1], m_te[m, 2], y[dang], y[n + dang], kk[0, n + dang])
-            for j in range(4):
-                chan[base + 5 * m + j] = mo[m, j]
-            chan[base + 5 * m + 4] = acc - edd
-        base += 5 * nm
-        for s in range(nsrc):
-            chan[base + s] = so[s]
+        last = done == sub * n_out
+        # --- the recorded channels at (t, y), from kk[0], mo, so: the filter's input when it
+        # takes no means; with the means only the final state's raw record needs them
+        if not means or last or sub == 0:
+            for i in range(nq):
+                chan[i] = y[i]
+            for i in range(n):
+                chan[nq + i] = kk[0, n + i]
+            base = nq + n
+            for m in range(nm):
+                # lambda_ddot = sum coef * q_ddot - e_ddot
+                acc = 0.0
+                for a in range(na):
+                    d = m_idx[m, a]
+                    if d >= 0:
+                        acc += m_coef[m, a] * kk[0, n + d]
+                dang = m_ang[m]
+                _, _, edd = _te(m_te[m, 0], m_te[m, 1], m_te[m, 2], y[dang], y[n + dang], kk[0, n + dang])
+                for j in range(4):
+                    chan[base + 5 * m + j] = mo[m, j]
+                chan[base + 5 * m + 4] = acc - edd
+            base += 5 * nm
+            for s in range(nsrc):
+                chan[base + s] = so[s]
         if sub == 0:  # the outputs now, unfiltered, and nothing else
             _record(0, y, chan, nq, n, nm, nsrc, out_y, out_acc, out_mesh, out_src)
             _record(0, y, chan, nq, n, nm, nsrc, raw_y, raw_acc, raw_mesh, raw_src)
             return 1, STATUS_OK
-        last = done == sub * n_out
         if last:  # the final state's unfiltered outputs
             _record(0, y, chan, nq, n, nm, nsrc, raw_y, raw_acc, raw_mesh, raw_src)
         if means:
@@ -327,24 +340,38 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
             # 1e-6 at 4.2 kHz and 1.65 us (the box alone: -(w h)^2/24, 7.7e-5), and the box's
             # zeros at the multiples of the sub-step rate stay.  M_n-1, M_n-2: the filter
             # states' last row.
-            for c in range(chan.shape[0]):
+            for c in range(nch):
                 v = chan[c]
-                chan[c] = 11.0 / 6.0 * v - 7.0 / 6.0 * f_z[c, nsec, 0] + f_z[c, nsec, 1] / 3.0
-                f_z[c, nsec, 1] = f_z[c, nsec, 0]
-                f_z[c, nsec, 0] = v
+                chan[c] = 11.0 / 6.0 * v - 7.0 / 6.0 * zl[nsec, 0, c] + zl[nsec, 1, c] / 3.0
+                zl[nsec, 1, c] = zl[nsec, 0, c]
+                zl[nsec, 0, c] = v
         # sensor model: causal low-pass over every sub-step (transposed direct form II
         # biquads), so the samples carry no aliased content (docs/architecture.md)
-        for c in range(chan.shape[0]):
-            v = chan[c]
-            for q in range(nsec):
-                yv = f_sos[q, 0] * v + f_z[c, q, 0]
-                f_z[c, q, 0] = f_sos[q, 1] * v - f_sos[q, 4] * yv + f_z[c, q, 1]
-                f_z[c, q, 1] = f_sos[q, 2] * v - f_sos[q, 5] * yv
-                v = yv
-            chan[c] = v
+        for q in range(nsec):
+            b0 = f_sos[q, 0]
+            b1 = f_sos[q, 1]
+            b2 = f_sos[q, 2]
+            a1 = f_sos[q, 4]
+            a2 = f_sos[q, 5]
+            for c in range(nch):
+                v = chan[c]
+                yv = b0 * v + zl[q, 0, c]
+                zl[q, 0, c] = b1 * v - a1 * yv + zl[q, 1, c]
+                zl[q, 1, c] = b2 * v - a2 * yv
+                chan[c] = yv
         if done % sub == 0:
             _record(done // sub - 1, y, chan, nq, n, nm, nsrc, out_y, out_acc, out_mesh, out_src)
+    _store_filter(zl, f_z, nsec, nch)
     return n_out, STATUS_OK
+
+
+@nb.njit(**_JIT)
+def _store_filter(zl, f_z, nsec, nch):
+    """The section-major filter states ``zl`` back into the channel-major ``f_z``."""
+    for c in range(nch):
+        for q in range(nsec + 1):
+            f_z[c, q, 0] = zl[q, 0, c]
+            f_z[c, q, 1] = zl[q, 1, c]
 
 
 @nb.njit(**_JIT)
