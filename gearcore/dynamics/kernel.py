@@ -20,7 +20,7 @@ from pathlib import Path
 import numba as nb
 import numpy as np
 
-from .laws import LAW_CURVE, curve_torque, mesh_force, periodic_lookup, spring_damper, torque_law
+from .laws import LAW_CURVE, curve_torque, mesh_force, periodic_position, spring_damper, torque_law
 
 
 def _invalidate_stale_cache() -> None:
@@ -125,6 +125,22 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
             zl[q, 0, c] = f_z[c, q, 0]
             zl[q, 1, c] = f_z[c, q, 1]
 
+    # Per run, not per evaluation: each mesh's degrees of freedom without the padding (the
+    # same terms in the same order as the padded row), and its table's node spacing.
+    m_cnt = np.zeros(nm, dtype=np.int64)
+    m_dof = np.zeros((nm, na), dtype=np.int64)
+    m_cf = np.zeros((nm, na))
+    m_step = np.empty(nm)
+    for m in range(nm):
+        k = 0
+        for a in range(na):
+            if m_idx[m, a] >= 0:
+                m_dof[m, k] = m_idx[m, a]
+                m_cf[m, k] = m_coef[m, a]
+                k += 1
+        m_cnt[m] = k
+        m_step[m] = m_period[m] / m_n[m]
+
     t = t0
     te = t0
     # evaluation 0 is the derivative at (t0, y); each sub-step then evaluates at its three
@@ -199,26 +215,26 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
         for m in range(nm):
             lam = 0.0
             lamd = 0.0
-            for a in range(na):
-                d = m_idx[m, a]
-                if d >= 0:
-                    lam += m_coef[m, a] * tmp[d]
-                    lamd += m_coef[m, a] * tmp[n + d]
+            for a in range(m_cnt[m]):
+                d = m_dof[m, a]
+                lam += m_cf[m, a] * tmp[d]
+                lamd += m_cf[m, a] * tmp[n + d]
             theta = tmp[m_ang[m]]
             omega = tmp[n + m_ang[m]]
             ev, evd, _ = _te(m_te[m, 0], m_te[m, 1], m_te[m, 2], theta, omega, 0.0)
             lam -= ev
             lamd -= evd
-            km, slope = periodic_lookup(m_tab, m, m_n[m], m_period[m], theta)
+            # laws.periodic_lookup, its node spacing per run and its position shared by the tables
+            ti, tj, tf = periodic_position(m_n[m], m_step[m], m_period[m], theta)
+            slope = (m_tab[m, tj] - m_tab[m, ti]) / m_step[m]
+            km = m_tab[m, ti] + tf * (m_tab[m, tj] - m_tab[m, ti])
             if m_damp_mode[m] == 1:
                 cm = m_damp[m] * km
             else:
                 cm = m_damp[m]
             force = mesh_force(km, cm, lam, lamd, m_b[m])
-            for a in range(na):
-                d = m_idx[m, a]
-                if d >= 0:
-                    f[d] -= force * m_coef[m, a]
+            for a in range(m_cnt[m]):
+                f[m_dof[m, a]] -= force * m_cf[m, a]
             fl = lam
             if m_b[m] > 0.0:
                 fl = lam - m_b[m] if lam > m_b[m] else (lam + m_b[m] if lam < -m_b[m] else 0.0)
@@ -226,8 +242,8 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
             p_diss += damp_force * lamd
             p_exc += 0.5 * slope * omega * fl * fl - force * evd
             if m_fric[m] > 0.0:
-                a1, _ = periodic_lookup(m_arm1, m, m_n[m], m_period[m], theta)
-                a2, _ = periodic_lookup(m_arm2, m, m_n[m], m_period[m], theta)
+                a1 = m_arm1[m, ti] + tf * (m_arm1[m, tj] - m_arm1[m, ti])
+                a2 = m_arm2[m, ti] + tf * (m_arm2[m, tj] - m_arm2[m, ti])
                 tp = -m_fric[m] * force * a1
                 tg = m_fric[m] * force * a2
                 f[m_rotp[m]] += tp
@@ -292,10 +308,8 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
             for m in range(nm):
                 # lambda_ddot = sum coef * q_ddot - e_ddot
                 acc = 0.0
-                for a in range(na):
-                    d = m_idx[m, a]
-                    if d >= 0:
-                        acc += m_coef[m, a] * kk[0, n + d]
+                for a in range(m_cnt[m]):
+                    acc += m_cf[m, a] * kk[0, n + m_dof[m, a]]
                 dang = m_ang[m]
                 _, _, edd = _te(m_te[m, 0], m_te[m, 1], m_te[m, 2], y[dang], y[n + dang], kk[0, n + dang])
                 for j in range(4):

@@ -66,17 +66,31 @@ def periodic_lookup(tables, row, n, period, angle):
     Returns ``(value, slope)`` with the slope d(value)/d(angle) of the segment.
     """
     step = period / n
-    a = angle - period * math.floor(angle / period)
+    i, j, f = periodic_position(n, step, period, angle)
+    slope = (tables[row, j] - tables[row, i]) / step
+    return tables[row, i] + f * (tables[row, j] - tables[row, i]), slope
+
+
+@nb.njit(**_JIT)
+def periodic_position(n, step, period, angle):
+    """Where ``angle`` falls in a periodic table of ``n`` nodes ``step`` apart (``period = n
+    step``): the segment's nodes ``i``, ``j`` (``j`` wraps to 0) and the fraction ``f`` of
+    the segment, for :func:`periodic_lookup` and for the kernel, which looks up several tables
+    at one angle and computes ``step`` once per run.
+    """
+    # np.floor keeps the float (math.floor goes through an int and back, on the critical path)
+    a = angle - period * np.floor(angle / period)
     pos = a / step
     i = int(pos)
     if i >= n:
         i = n - 1
+    if i < 0:  # only a non-finite angle: a node index rather than a read outside the table
+        i = 0
     f = pos - i
     j = i + 1
     if j == n:
         j = 0
-    slope = (tables[row, j] - tables[row, i]) / step
-    return tables[row, i] + f * (tables[row, j] - tables[row, i]), slope
+    return i, j, f
 
 
 @nb.njit(**_JIT)
