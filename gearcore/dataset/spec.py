@@ -111,6 +111,17 @@ def _check_value(where: str, value):
     return value
 
 
+def derived_seed(*parts) -> int:
+    """A record's seed from the sweep's seed and what identifies the record: the first 32 bits
+    of the SHA-256 of the parts joined by ':', so every draw is reproducible from the sweep
+    file alone and independent of the order the runs are made in.
+
+    >>> derived_seed(7, "c0", 1) == derived_seed(7, "c0", 1) != derived_seed(7, "c0", 2)
+    True
+    """
+    return int(hashlib.sha256(":".join(str(p) for p in parts).encode()).hexdigest()[:8], 16)
+
+
 @dataclass(frozen=True)
 class Distribution:
     """A random draw of one parameter.
@@ -299,8 +310,7 @@ class Fluctuation:
 
     def record_seed(self, condition_id: str, replicate: int) -> int:
         """The seed of one record's draw: from the base seed, its condition and replicate."""
-        h = hashlib.sha256(f"fluctuation:{self.seed}:{condition_id}:{replicate}".encode())
-        return int(h.hexdigest()[:8], 16)
+        return derived_seed("fluctuation", self.seed, condition_id, replicate)
 
     def draw(self, seed: int) -> tuple:
         """The ``(key, value)`` overrides of one record (file units: Hz, deg), from ``seed``."""
@@ -639,8 +649,7 @@ class SweepSpec:
                                   self.signal, float(self.settle), snr, None, self.steps_per_sample,
                                   rep if self.replicates > 1 else None, (), transfer, self.tachometer)
                     if self.variability:
-                        h = hashlib.sha256(f"{self.variability_seed}:{run.condition_id}:{rep}".encode())
-                        rng = np.random.default_rng(int(h.hexdigest()[:8], 16))
+                        rng = np.random.default_rng(derived_seed(self.variability_seed, run.condition_id, rep))
                         run = replace(run, variability=tuple(sorted((d.key, d.draw(rng))
                                                                     for d in self.variability)))
                     if self.fluctuation is not None:  # its own seed: the same draw whatever [variability] holds
@@ -649,8 +658,7 @@ class SweepSpec:
                         drawn.update(self.fluctuation.draw(fseed))
                         run = replace(run, variability=tuple(sorted(drawn.items())), fluctuation_seed=fseed)
                     if self.noise is not None:
-                        seed = int(hashlib.sha256(f"{self.noise.seed}:{run.run_id}".encode()).hexdigest()[:8], 16)
-                        run = replace(run, noise_seed=seed)
+                        run = replace(run, noise_seed=derived_seed(self.noise.seed, run.run_id))
                     if run.run_id not in seen:
                         seen.add(run.run_id)
                         out.append(run)
