@@ -97,7 +97,9 @@ class CoupledModel:
         self._law_rate = max([(law.kp if law.kind == "speed_control" else 0.0) / self.dofs[d].inertia
                               for _, law, _, d in sources] + [0.0])
         self.y = np.zeros(2 * n + self.kernel.n_controller + 3)
-        self.time = 0.0
+        # the time lives in an array: the FMUs' compiled step (gearcore.dynamics.port_entry)
+        # advances it in place, without Python
+        self.clock = np.zeros(1)
         kr = self.kernel
         self._ports = Ports(kr.s_par[self.law_sources:, 0], kr.spr_k, kr.spr_c, kr.spr_anchor)
         self._rec = Recording(self.kernel, 1)      # raw outputs now (the coupling signals)
@@ -107,6 +109,15 @@ class CoupledModel:
         self._evaluate()
 
     # --- state ----------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """The model's time, s."""
+        return self.clock.item(0)
+
+    @time.setter
+    def time(self, value: float) -> None:
+        self.clock[0] = value
+
     def set_state(self, q, v) -> None:
         """Positions (rad, m) and velocities of the DOFs, in ``self.dofs`` order."""
         self.y[: self.n] = q

@@ -131,6 +131,24 @@ def transcript(kind: str, fmu_path: str, scratch: str) -> list:
     get_all("after a refused state")
     step(2 * h, h)
     get_all("after a step with the kept inputs")
+    for k in range(2):  # a compiled step armed: then another coupling stiffness, and back
+        step((3 + k) * h, h)
+    stiff = [v for v in real_inputs if v[5].endswith(".c")]
+    for scale, k in ((2.0, 5), (1.0, 6)):
+        vals = [scale * (abs(float(v[4] or 0.0)) + 1e-9 * (real_inputs.index(v) + 1)) for v in stiff]
+        if stiff:
+            log(f"set stiffness x{scale}", dll.fmi2SetReal(c, (ctypes.c_uint * len(stiff))(*[v[0] for v in stiff]),
+                                                          len(stiff), (ctypes.c_double * len(stiff))(*vals)))
+        step(k * h, h)
+        get_all(f"after a step at stiffness x{scale}")
+    # inputs huge but in range, after compiled steps: a step that diverges or whose outputs
+    # overflow is refused or fails the instance, as the Python path does it
+    vrs = [v[0] for v in real_inputs if not v[5].endswith((".c", ".d"))]
+    log("set huge", dll.fmi2SetReal(c, (ctypes.c_uint * len(vrs))(*vrs), len(vrs),
+                                    (ctypes.c_double * len(vrs))(*[1e300] * len(vrs))))
+    for k in range(2):
+        step((7 + k) * h, h)
+        get_all(f"after huge inputs, step {k}")
     log("reset", dll.fmi2Reset(c))
     log("setup again", dll.fmi2SetupExperiment(c, 0, ctypes.c_double(0.0), ctypes.c_double(0.0), 0, ctypes.c_double(0.0)))
     log("enter again", dll.fmi2EnterInitializationMode(c))
@@ -224,4 +242,6 @@ def test_value_calls_and_stepless_steps_stay_out_of_python(run_script, kind):
         assert calls.get("get_real", 0) == steps - 1, calls
         assert set(calls) <= {"get_real"}, calls
     else:
-        assert calls == {"do_step": steps}, calls
+        # a body enters Python for its first step of a size, which checks it and arms the
+        # compiled step (gearcore.dynamics.port_entry); the shim runs the others itself
+        assert calls == {"do_step": 1}, calls

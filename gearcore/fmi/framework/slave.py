@@ -48,8 +48,11 @@ class SharedValues:
     The shim (gearcore/fmi/native/fmi2guard.c, "values without Python") serves the host's
     fmi2Get* and fmi2Set* from this block; the slave reads its inputs (and parameters) from
     it when a call enters Python and writes its outputs back before returning.  Layout: a
-    64-byte header (magic, nvars, header size, then the int32 flags ``bound``, ``stepless``,
-    ``failed``, ``unchecked``, ``stale``), then per value reference ``real`` (float64),
+    128-byte header (magic, nvars, header size, then the int32 flags ``bound``, ``stepless``,
+    ``failed``, ``unchecked``, ``stale``, ``ran``, ``nfast``, a spare; at byte 48 the
+    compiled step's address, at 56 ``fast_h`` (4 float64: the step sizes armed), at 88
+    ``fast_arg`` (4 uint64: their blocks), see :mod:`gearcore.dynamics.port_entry`),
+    then per value reference ``real`` (float64),
     ``lo`` and ``hi`` (float64: the range a Real input must lie in to need no check),
     ``ival`` (int32: Integers and Booleans), ``fed`` and ``type`` (bytes).
 
@@ -62,13 +65,15 @@ class SharedValues:
         :class:`Var` by name.
     """
 
-    BOUND, STEPLESS, FAILED, UNCHECKED, STALE = 4, 5, 6, 7, 8
+    BOUND, STEPLESS, FAILED, UNCHECKED, STALE, RAN, NFAST = 4, 5, 6, 7, 8, 9, 10
+    #: armed compiled steps the shim holds at most
+    SLOTS = 4
     TYPES = {"Real": 0, "Integer": 1, "Boolean": 2, "String": 3}
 
     def __init__(self, address: int, variables: dict, decls: dict):
         import ctypes
 
-        if ctypes.string_at(address, 8) != b"GCSHARE1":
+        if ctypes.string_at(address, 8) != b"GCSHARE2":
             raise ValueError("not a shared block")
         n, header = (ctypes.c_uint32 * 2).from_address(address + 8)
         if n != max(variables, default=-1) + 1:
@@ -78,6 +83,9 @@ class SharedValues:
             return memoryview((ctype * count).from_address(address + offset)).cast("B").cast(fmt)
 
         self.flags = view(0, ctypes.c_int32, header // 4, "i")
+        self.fast_fn = view(48, ctypes.c_uint64, 1, "Q")
+        self.fast_h = view(56, ctypes.c_double, self.SLOTS, "d")
+        self.fast_arg = view(88, ctypes.c_uint64, self.SLOTS, "Q")
         self.real = view(header, ctypes.c_double, n, "d")
         self.lo = view(header + 8 * n, ctypes.c_double, n, "d")
         self.hi = view(header + 16 * n, ctypes.c_double, n, "d")
@@ -367,7 +375,7 @@ class GearcoreSlave(Fmi2Slave):
         # fmi2ExitInitializationMode makes libcosim abort its host.
         if self._shared is not None:
             self._pull_all()
-            self._fast = {}
+            self._disarm()
             try:
                 self._exit_initialization_mode()
             finally:
@@ -380,6 +388,10 @@ class GearcoreSlave(Fmi2Slave):
             self._check_parameters()
             self._check_inputs()
             self.build()
+            if self.fast_model() is not None:
+                # what the fast step imports, imported with the build: an FMU bundles the
+                # modules its build imports (gearcore.fmi.build traces them)
+                from ...dynamics import port_entry  # noqa: F401
             self._initialized = True
             self.update_outputs()
         except Exception as exc:
@@ -391,7 +403,11 @@ class GearcoreSlave(Fmi2Slave):
         if self._shared is None:
             return self._do_step(current_time, step_size)
         fast = self._fast.get(step_size)
-        if fast is not None and not self._failure and not self._shared.flags[SharedValues.UNCHECKED]:
+        ran = self._shared.flags[SharedValues.RAN]  # the shim ran the compiled step: its code + 1
+        if ran and fast is not None:
+            if ran - 1 == fast[6]:  # PORT_NONFINITE: stepped, an output not finite
+                return self._fast_nonfinite(fast[3], step_size)
+        elif fast is not None and not self._failure and not self._shared.flags[SharedValues.UNCHECKED]:
             done = self._fast_step(fast)
             if done is not None:
                 return done
@@ -401,15 +417,16 @@ class GearcoreSlave(Fmi2Slave):
         finally:
             self._push_outputs()
         if not ok:
-            self._fast = {}
+            self._disarm()
         else:
             # one entry per step size: libcosim's nanosecond clock alternates two (39062 and
             # 39063 ns for 1/25600 s), each with its own sub-step and sensor coefficients
-            if len(self._fast) >= 4:
-                self._fast = {}
+            if len(self._fast) >= SharedValues.SLOTS:
+                self._disarm()
             armed = self._arm_fast(step_size)
             if armed is not None:
                 self._fast[step_size] = armed
+                self._publish_fast()
         return ok
 
     # --- the fast step ---------------------------------------------------------------------
@@ -443,8 +460,6 @@ class GearcoreSlave(Fmi2Slave):
 
         from ...dynamics import kernel as K
 
-        kr = m.kernel
-        sub = m._sub
         if m.sensor_cutoff and m._sos_h is None:
             return None
         vr_of = {var.name: vr for vr, var in self.vars.items()}
@@ -456,26 +471,19 @@ class GearcoreSlave(Fmi2Slave):
         if {r[0] for r in rows} - {vr_of[n] for n in self._real_outputs}:
             return None
         out_map = np.array(rows, dtype=np.int64).reshape(-1, 3)
-        n = len(ports)
         sh = self._shared
         if sh.array is None:
             sh.array = np.frombuffer(sh.real, dtype=np.float64)
-        args = (sh.array, in_map, out_map, kr.spr_k[:n].copy(), kr.spr_c[:n].copy(), m.law_sources,
-                bool(m.sensor_cutoff), m.y, m.time, step, step / sub, sub, *kr._args, *m._sensor.view(0),
-                *m._rec.view(0), np.empty_like(m.y), np.empty_like(kr.f_z))
-        # the arrays as one argument (kernel.port_step_packed): numba then unboxes one array
-        # a call instead of 46; ``args`` keeps the memory its addresses point to alive
-        packed = K.pack_port_arrays([a for a in args if isinstance(a, np.ndarray)])
-        if packed is not None:
-            return (step, K.port_step_packed, (packed, args[5], args[6], step, step / sub, sub, kr.n), m, args,
-                    K.PORT_OK, K.PORT_NONFINITE)
-        return (step, K.port_step, args, m, None, K.PORT_OK, K.PORT_NONFINITE)
+        from ...dynamics import port_entry
+
+        a = port_entry.arm(m, sh.array, in_map, out_map, step)
+        return (step, a.function, a.call_args, m, a.keep, K.PORT_OK, K.PORT_NONFINITE, a.block, a.entry)
 
     def _fast_step(self, fast):
         """The fast step; None when the Python path must take it (nothing has changed)."""
         # the kernel's status codes come with the arguments: an import statement here would
         # cost more than the rest of this method
-        step, port_step, args, m, arrays, PORT_OK, PORT_NONFINITE = fast
+        step, port_step, args, m, arrays, PORT_OK, PORT_NONFINITE = fast[:7]
         if arrays is not None:
             p, law_sources, filtered, step, h, sub, n = args
             code = port_step(p, law_sources, filtered, m.time, step, h, sub, n)
@@ -486,7 +494,12 @@ class GearcoreSlave(Fmi2Slave):
             return True
         if code != PORT_NONFINITE:
             return None  # nothing changed (a diverged step is put back): the Python path
-        m.time += step  # as the Python path: the step is done, its outputs are not finite
+        return self._fast_nonfinite(m, step)
+
+    def _fast_nonfinite(self, m, step):
+        """The end of a fast step whose outputs are not all finite (the state advanced, the
+        outputs written): as the Python path, the step is done and refused, the instance failed."""
+        m.time += step
         self._pull_all()
         try:
             if self._check_outputs("the step"):
@@ -495,7 +508,26 @@ class GearcoreSlave(Fmi2Slave):
             return False
         finally:
             self._push_outputs()
-            self._fast = {}
+            self._disarm()
+
+    def _publish_fast(self):
+        """Hand the armed compiled steps to the guard shim, which then steps without Python."""
+        sh = self._shared
+        entries = [(h, f[7], f[8]) for h, f in self._fast.items() if f[7] is not None]
+        sh.flags[sh.NFAST] = 0
+        if not entries:
+            return
+        for k, (h, block, entry) in enumerate(entries):
+            sh.fast_h[k] = h
+            sh.fast_arg[k] = block.ctypes.data
+            sh.fast_fn[0] = entry
+        sh.flags[sh.NFAST] = len(entries)
+
+    def _disarm(self):
+        """Forget the fast steps, the shim's first: their memory may be freed after this."""
+        if self._shared is not None:
+            self._shared.flags[SharedValues.NFAST] = 0
+        self._fast = {}
 
     def _do_step(self, current_time: float, step_size: float) -> bool:  # noqa: C901
         # A failed step logs one line (status fmi2Error) and returns False, which pythonfmu
@@ -603,7 +635,7 @@ class GearcoreSlave(Fmi2Slave):
         # guard shim returns, and the instance is left as it was (raising would be fmi2Fatal)
         if self._shared is not None:  # restoring the instance as it is now, should it be refused
             self._pull_all()
-            self._fast = {}  # the model may be rebuilt: its arrays are new
+            self._disarm()  # the model may be rebuilt: its arrays are new
         problem = self._state_problem(state)
         if problem is None:
             saved, values = dict(self.__dict__), dict(self.values)

@@ -163,9 +163,16 @@ typedef struct Handle {
     struct Handle *next;
 } Handle;
 
+/** A body's compiled communication step (gearcore.dynamics.port_entry): its argument is the
+ *  step's block, whose first int64 it sets to the kernel's code + 1 (PORT_OK + 1 = 1); it
+ *  stays 0 if the function failed. */
+typedef int64_t (*FastStep)(int64_t);
+#define FAST_SLOTS 4
+#define FAST_OK 1
+
 /**
  * The values the host gets and sets, shared with the slave (see "values without Python"
- * below): a 64-byte header, then per value reference real[n], lo[n], hi[n] (doubles),
+ * below): a 128-byte header, then per value reference real[n], lo[n], hi[n] (doubles),
  * ival[n] (int32: Integer and Boolean), fed[n] and type[n] (bytes).  The layout is the
  * slave's too (gearcore.fmi.framework.slave.SharedValues); the flags are plain ints, one instance's calls being
  * sequential (FMI 2.0) and the slave running only inside a call the shim forwards.
@@ -179,11 +186,17 @@ typedef struct {
     int32_t failed;    /* slave: it refuses every step (it must say why: forwarded) */
     int32_t unchecked; /* shim: an input outside its range or a parameter was set; slave: checked */
     int32_t stale;     /* shim: an input changed since the slave computed its fed outputs */
-    int32_t spare[7];
+    int32_t ran;       /* shim: this forwarded fmi2DoStep's compiled step already ran: its code + 1 */
+    int32_t nfast;     /* slave: compiled steps armed in fast_h, fast_arg (0: none) */
+    int32_t spare;
+    uint64_t fast_fn;  /* slave: the FastStep's address */
+    double fast_h[FAST_SLOTS];    /* slave: the step sizes armed, as the host passes them */
+    uint64_t fast_arg[FAST_SLOTS]; /* slave: their blocks */
+    uint64_t spare2;
 } Shared;
-#define SHARE_MAGIC "GCSHARE1"
-#define SHARE_HEADER 64u
-typedef char share_header_is_64_bytes[sizeof(Shared) == SHARE_HEADER ? 1 : -1];
+#define SHARE_MAGIC "GCSHARE2"
+#define SHARE_HEADER 128u
+typedef char share_header_is_128_bytes[sizeof(Shared) == SHARE_HEADER ? 1 : -1];
 
 #define INSTANCE_MAGIC 0x47434731u /* "GCG1" */
 
@@ -625,7 +638,14 @@ static void keep_python_thread(void) {
  * step needs no Python (stepless: the Shaft and Bearing, whose outputs follow the inputs
  * when read) is answered here unless the slave failed or an input lies outside its
  * declared range [lo, hi] (or a parameter changed): those go to the slave, which refuses
- * the step with its message, as before.  FMU states need nothing of their own: the slave's
+ * the step with its message, as before.  So is a body's (Motor, Load, GearMesh) once the
+ * slave armed a compiled step for that step size (fast_fn, fast_h, fast_arg: numba
+ * machine code that reads the inputs from the block, steps, writes the outputs, and keeps
+ * the model's time in the model's own memory): it runs here, in the host's thread, without
+ * the GIL, and only what it cannot settle (another coupling stiffness, a diverged step, a
+ * non-finite output) goes to the slave, told the code in `ran` so it does not step twice.
+ * The slave arms it only after a step of that size went through its checks, and disarms it
+ * (nfast = 0) before anything could free the memory the blocks point to.  FMU states need nothing of their own: the slave's
  * state holds every value, and it reads the block before capturing one and writes it after
  * applying one (a refused state writes nothing: the instance is unchanged).
  *
@@ -1081,10 +1101,30 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolea
         return REFUSE(i, "%s: fmi2DoStep: currentCommunicationPoint = %g, communicationStepSize = %g: "
                       "need finite values and a step > 0 (refused; the instance is unchanged)", i->name, t, h);
     fmi2Status s;
-    if (SHARED(i) && i->sh->stepless && !i->sh->failed && !i->sh->unchecked)
-        s = fmi2OK; /* its step changes nothing: the slave is not entered */
-    else
+    int64_t ran = 0;
+    if (SHARED(i) && !i->sh->failed && !i->sh->unchecked) {
+        Shared *b = i->sh;
+        if (b->stepless) {
+            ran = FAST_OK; /* its step changes nothing: the slave is not entered */
+        } else if (b->nfast > 0 && b->nfast <= FAST_SLOTS && b->fast_fn) {
+            for (int k = 0; k < b->nfast; ++k)
+                if (b->fast_h[k] == h) {
+                    /* the result from the block's cell, not the return value, which numba
+                     * leaves undefined if the function raised (the cell then stays 0) */
+                    (void)((FastStep)(uintptr_t)b->fast_fn)((int64_t)b->fast_arg[k]);
+                    ran = *(const int64_t *)(uintptr_t)b->fast_arg[k];
+                    break;
+                }
+        }
+    }
+    if (ran == FAST_OK) {
+        s = fmi2OK;
+    } else { /* the slave decides, told what the compiled step found (it leaves no trace but
+              * the outputs of a non-finite step, which the slave then checks and reports) */
+        if (i->sh) i->sh->ran = (int32_t)(ran > 0 && ran < 100 ? ran : 0);
         s = inner_status(i, "fmi2DoStep", i->mod->fn.DoStep(i->inner, t, h, noSetPrior));
+        if (i->sh) i->sh->ran = 0;
+    }
     /* fmi2Discard: the slave refused the whole step (it logged why) and kept its state at
      * currentCommunicationPoint (gearcore/fmi/framework/slave.py, do_step), so the instance stays in
      * stepComplete: a master may change inputs and step again (e.g. smaller), besides what
