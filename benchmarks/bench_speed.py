@@ -5,12 +5,13 @@ seconds): the reference engine (compiled, monolithic), our FMPy master
 (``gearcore.fmi.master.CoSimulation``), the plain Jacobi loop of
 ``system_models/cosim_fmpy.py``, libcosim on the exported SSP (its default thread pool,
 then the process bound to one CPU) and ecos on the SSP (loading included).  Then the cost
-of one communication step per FMU: the Python crossing (fmi2DoStep through the guard shim
-and pythonfmu, less the slave's own do_step), the slave's step (the compiled kernel call
-and the Python around it) and the host's overhead (everything else our master does).
+of one communication step: per body FMU, its fmi2DoStep from Python, the ctypes call in
+it and the body's own step in the guard shim (no step enters Python once armed); our
+master's step in all and its overhead beyond the bodies' steps.
 
-``--forwarded`` also runs our master with every value call forwarded to Python
-(``GEARCOSIM_FMI_NO_SHARED=1``: the guard shim as it was before it shared the values).
+``--forwarded`` also runs our master with every call forwarded to Python
+(``GEARCOSIM_FMI_NO_SHARED=1``: the guard shim as it was before it shared the values and
+ran the bodies' compiled steps).
 
 Run: ``python benchmarks/bench_speed.py [--duration 1] [--skip ecos,libcosim,...] [--forwarded]``.
 """
@@ -127,61 +128,63 @@ def ecos(ssp: Path, d: float) -> float:
 
 
 def breakdown(system, chunks: int = 20, steps: int = 100) -> dict:
-    """Microseconds per communication step of each body FMU in our master: fmi2DoStep, the
-    crossing into Python (fmi2DoStep less the slave's do_step), the slave's do_step, the
-    compiled step in it (gearcore.dynamics.kernel.port_step), and the host's overhead (the
-    master's step less the bodies' fmi2DoSteps: transfers, ctypes calls, the Python loop).
-    Each figure is the least over ``chunks`` runs of ``steps`` steps (a shared machine: the
-    least is the least disturbed)."""
+    """Microseconds per communication step: per body FMU, its compiled step (the function
+    the guard shim calls, gearcore.dynamics.port_entry) called from Python through ctypes on
+    a copy of the body's model and values, the cost of such a call (fmi2DoStep of a Shaft
+    FMU, which the shim answers at once), and their difference, the compiled step itself;
+    then our master's step in all (its compiled loop of FMI calls, gearcore.fmi.steploop)
+    and what it costs beyond the bodies' compiled steps (the shim's work, the gets and sets,
+    the compliances' steps).  Each figure is the least over ``chunks`` runs of ``steps``
+    steps (a shared machine: the least is the least disturbed)."""
+    import copy
+
+    import numpy as np
     from pythonfmu import Fmi2Slave
 
+    from gearcore.dynamics import port_entry
     from gearcore.fmi.build import DEFAULT_FMU_DIR
     from gearcore.fmi.master import CoSimulation
 
     cs = CoSimulation(system, DEFAULT_FMU_DIR)
     cs.initialize()
     t = 0.0
-    for _ in range(20):  # arm the fast steps (the first step of each size goes through Python)
+    for _ in range(20):  # arm the compiled steps (the first step of each size goes through Python)
         cs.step(t, STEP)
         t += STEP
     slaves = {o.instance_name: o for o in gc.get_objects() if isinstance(o, Fmi2Slave)}
-    acc = {name: [0.0, 0.0, 0.0] for name in cs.bodies}  # slave do_step, fmi2DoStep, compiled step
-
-    def timer(fn, cell, index):
-        def call(*args):
-            t0 = time.perf_counter()
-            try:
-                return fn(*args)
-            finally:
-                cell[index] += time.perf_counter() - t0
-        return call
-
-    for name in cs.bodies:
-        s = slaves[name]
-        s.do_step = timer(s.do_step, acc[name], 0)  # pythonfmu looks the method up on the instance
-        s._fast = {h: (f[0], timer(f[1], acc[name], 2), *f[2:]) for h, f in s._fast.items()}
-    cs._steppers = [(inst, timer(do_step, acc[inst.name], 1), comp) for inst, do_step, comp in cs._steppers]
+    shaft = cs.instances[next(n for n in cs.compliances if cs.instances[n].kind == "Shaft")].fmu
     best = {}
+
+    def least(key, value):
+        best[key] = min(best.get(key, value), value)
+
     for _ in range(chunks):
-        for cell in acc.values():
-            cell[:] = [0.0, 0.0, 0.0]
         t0 = time.perf_counter()
         for _ in range(steps):
             cs.step(t, STEP)
             t += STEP
-        total = (time.perf_counter() - t0) / steps * 1e6
-        row = {"master step": total, "host overhead": total - sum(c[1] for c in acc.values()) / steps * 1e6}
-        for name, (py, fmi, kern) in acc.items():
-            row[name] = (fmi / steps * 1e6, (fmi - py) / steps * 1e6, py / steps * 1e6, kern / steps * 1e6)
-        for key, value in row.items():
-            if key not in best:
-                best[key] = value
-            elif isinstance(value, float):
-                best[key] = min(best[key], value)
-            else:
-                best[key] = tuple(map(min, best[key], value))
+        least("master step", (time.perf_counter() - t0) / steps * 1e6)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            shaft.dll.fmi2DoStep(shaft.component, t, STEP, 1)
+        least("call", (time.perf_counter() - t0) / steps * 1e6)
+        for name in cs.bodies:
+            # a copy: the body stepped alone under its last inputs, the co-simulation untouched
+            fast = slaves[name]._fast[STEP]
+            args = fast[4][0]
+            model = copy.deepcopy(fast[3])
+            armed = port_entry.arm(model, np.array(args[0]), args[1], args[2], STEP)
+            run = port_entry.run
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                run(armed.block)
+            least(name, (time.perf_counter() - t0) / steps * 1e6)
+    call = best.pop("call")
+    rows = {name: (best[name], call, best[name] - call) for name in cs.bodies}
+    rows["master step"] = best["master step"]
+    rows["host overhead"] = best["master step"] - sum(r[2] for r in rows.values() if isinstance(r, tuple))
     cs.terminate()
-    return best
+    return rows
 
 
 def main(argv=None) -> None:
@@ -224,15 +227,16 @@ def main(argv=None) -> None:
         print(f"{name:52s} {x:8.3f} {x / ref:6.1f} {c:8.3f} {c / ref_cpu:6.1f}")
     if "breakdown" not in skip:
         b = breakdown(system)
-        print("cost per communication step in our master, microseconds (least of 20 runs of 100 steps):")
-        print(f"  {'body FMU':10s} {'fmi2DoStep':>10s} {'crossing':>9s} {'slave step':>10s} {'of it compiled':>14s}")
+        print("cost per communication step, microseconds (least of 20 runs of 100 steps):")
+        print(f"  {'body FMU':10s} {'compiled step via ctypes':>24s} {'a ctypes call':>14s} "
+              f"{'compiled step':>14s}")
         for name in system.components:
-            if name in b:
-                print(f"  {name:10s} " + " ".join(f"{x:{w}.2f}" for x, w in zip(b[name], (10, 9, 10, 14))))
-        print(f"  host overhead (transfers, ctypes calls, the Python loop): {b['host overhead']:.2f}; "
-              f"master step in all: {b['master step']:.2f}")
-        print("  the compliance FMUs (shafts, bearings): not stepped by our master; in other hosts the "
-              "guard shim answers their fmi2DoStep without Python")
+            if name in b and isinstance(b[name], tuple):
+                print(f"  {name:10s} " + " ".join(f"{x:{w}.2f}" for x, w in zip(b[name], (24, 14, 14))))
+        print(f"  our master's step in all (its compiled loop of FMI calls): {b['master step']:.2f}; beyond the "
+              f"bodies' compiled steps: {b['host overhead']:.2f} (the shim, the gets and sets, the compliances' steps)")
+        print("  no step enters Python once armed: the guard shim runs the bodies' compiled step and answers "
+              "the compliances' at once")
     sys.stdout.flush()
 
 

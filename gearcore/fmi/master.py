@@ -219,6 +219,42 @@ class CoSimulation:
         self._run(self._once)
         self._steppers = [(self.instances[n], self.instances[n].fmu.dll.fmi2DoStep, self.instances[n].fmu.component)
                           for n in self.system.components if live(n)]
+        self._plan()
+
+    def _plan(self):
+        """The step's calls as the compiled loop's tables (gearcore.fmi.steploop): the same
+        functions, components and arrays as the lists above, by address."""
+        import ctypes
+
+        from .steploop import table
+
+        def a(x):
+            return ctypes.cast(x, ctypes.c_void_p).value or 0
+
+        self._pre = self._to_custom + self._each
+        self._loop = (
+            table([(a(get), a(cs), a(va), n, a(buf), a(put), a(cd), a(vb))
+                   for get, cs, va, n, buf, put, cd, vb, _, _ in self._pre], 8),
+            table([(a(get), a(comp), a(vrs), n, a(view)) for get, comp, vrs, n, view, _ in self._gets], 5),
+            table([(a(put), a(comp), a(vrs), n, a(buf), idx.ctypes.data)
+                   for put, comp, vrs, n, buf, _, idx, _ in self._sets], 6),
+            table([(a(do_step), a(comp)) for _, do_step, comp in self._steppers], 2),
+            self.gathered)
+
+    def _raise(self, kind, row, t):
+        """The error of the loop's failed call (kind, row of its table) at time ``t``."""
+        from . import steploop as L
+
+        if kind == L.TRANSFER:
+            si, di = self._pre[row][8:]
+            raise FmuError(f"transfer {si.name} -> {di.name} failed")
+        if kind == L.GET:
+            inst = self._gets[row][5]
+            raise FmuError(f"{inst.kind} FMU '{inst.name}': fmi2GetReal failed")
+        if kind == L.SET:
+            inst = self._sets[row][7]
+            raise FmuError(f"{inst.kind} FMU '{inst.name}': fmi2SetReal failed")
+        self._failed(self._steppers[row][0], t)
 
     def _exchange_plan(self, far_links, record_plan):
         """The body-to-body exchange of every step, fused: one fmi2GetReal per body of
@@ -257,31 +293,26 @@ class CoSimulation:
             fmu = self.instances[dst].fmu
             buf = (fmi2Real * len(pairs))()
             self._sets.append((fmu.dll.fmi2SetReal, fmu.component, (fmi2ValueReference * len(pairs))(*[v for v, _ in pairs]),
-                               len(pairs), buf, np.ctypeslib.as_array(buf), np.array([i for _, i in pairs]),
-                               self.instances[dst]))
+                               len(pairs), buf, np.ctypeslib.as_array(buf),
+                               np.array([i for _, i in pairs], dtype=np.int64), self.instances[dst]))
         self.record_index = {col: where(inst, self.instances[inst].vr[var]) for col, (inst, var) in record_plan.items()}
 
     def gather(self):
         """Read every body's exchanged outputs into ``self.gathered`` (one call per body)."""
-        for get, comp, vrs, n, view, inst in self._gets:
-            if get(comp, vrs, n, view) > 1:
-                raise FmuError(f"{inst.kind} FMU '{inst.name}': fmi2GetReal failed")
+        from .steploop import GET, _gather
+
+        row = _gather(self._loop[1])
+        if row >= 0:
+            self._raise(GET, row, 0.0)
 
     def step(self, t: float, h: float, gathered: bool = False):
         """One communication step from t to t + h (Jacobi: every FMU from the values at t);
         ``gathered``: :meth:`gather` was called at t already."""
-        self._run(self._to_custom)
-        self._run(self._each)
-        if not gathered:
-            self.gather()
-        g = self.gathered
-        for put, comp, vrs, n, buf, view, idx, inst in self._sets:
-            view[:] = g[idx]
-            if put(comp, vrs, n, buf) > 1:
-                raise FmuError(f"{inst.kind} FMU '{inst.name}': fmi2SetReal failed")
-        for inst, do_step, comp in self._steppers:
-            if do_step(comp, t, h, 1) > 1:
-                self._failed(inst, t)
+        from .steploop import NONE, _step
+
+        kind, row = _step(*self._loop, t, h, gathered)
+        if kind != NONE:
+            self._raise(kind, row, t)
 
     def _failed(self, inst, t):
         logged = self._logged(inst)
@@ -373,24 +404,26 @@ class CoSimulation:
         t = 0.0
         try:
             self.initialize(0.0, sample_rate)
-            rec_idx = np.array([self.record_index[c] for c in cols])
-            report = max(1, n_out // 200)
-            for k in range(n_out):
-                row = k - emitted
-                self.gather()
-                data[row] = self.gathered[rec_idx]
-                done = k + 1
+            from .steploop import NONE, run_samples
+
+            rec_idx = np.array([self.record_index[c] for c in cols], dtype=np.int64)
+            # chunks of compiled steps (gearcore.fmi.steploop), short enough for the progress
+            # and an interrupt to be seen within a few tens of milliseconds
+            chunk = max(1, min(n_out // 200, 256))
+            while done < n_out:
+                count = min(chunk, n_out - done, rows - (done - emitted))
+                got, t, kind, row = run_samples(*self._loop, t, h, count, steps_per_sample, data,
+                                                done - emitted, rec_idx)
+                done += got
+                if kind != NONE:
+                    self._raise(kind, row, t)
                 if sink is not None and done - emitted == rows:
                     emit()
-                for j in range(steps_per_sample):
-                    self.step(t, h, gathered=j == 0)
-                    t += h
-                if k % report == 0:
-                    if progress is not None:
-                        progress(k / n_out)
-                    if interrupt.requested():
-                        message = f"interrupted by {interrupt.requested()} at t = {t:.6g} s"
-                        break
+                if progress is not None:
+                    progress(done / n_out)
+                if interrupt.requested():
+                    message = f"interrupted by {interrupt.requested()} at t = {t:.6g} s"
+                    break
         except FmuError as exc:
             # a second Ctrl-C raises KeyboardInterrupt in whatever runs, often an FMU's Python
             # code, which then fails: the interrupt is the cause, not the FMU
