@@ -4,9 +4,9 @@
     python system_models/cosim_fmpy.py system_models/two_stage_spur chipped
 
 The loop below uses FMPy's documented low-level API only (FMU2Slave: instantiate,
-setupExperiment, enterInitializationMode, set*, exitInitializationMode, doStep, terminate,
-freeInstance, and in the loop the FMI functions fmi2GetReal and fmi2SetReal on arrays made
-once).  gearcore gives it three lists of data, the same the SSP
+setupExperiment, enterInitializationMode, set*, exitInitializationMode, terminate,
+freeInstance, and in the loop the FMI functions fmi2GetReal, fmi2SetReal and fmi2DoStep on
+arrays made once).  gearcore gives it three lists of data, the same the SSP
 and OSP exports write: each component's FMU start values at the operating point
 (component_parameters), the connected inputs' values at t = 0 (initial_inputs) and the
 connections (fmu_connections, with their role: "far" = the motion of the body across a
@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2ValueReference
+from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2True, fmi2ValueReference
 
 from gearcore.dynamics.description import load_description
 from gearcore.dynamics.reference import ReferenceModel
@@ -113,48 +113,60 @@ def cosimulate(system, fs, duration, fmu_dir=DEFAULT_FMU_DIR, fmu_files=None, ga
         for s, sv, d, dv in wires:
             if sv not in reads.setdefault(s, []):
                 reads[s].append(sv)
-        # FMPy's getReal/setReal build their ctypes arrays anew at every call; a loop that
-        # makes a million calls a simulated second keeps them and calls FMPy's fmi2GetReal /
-        # fmi2SetReal (the FMI functions, status checked by FMPy) on them
-        got = {s: ((fmi2ValueReference * len(v))(*v), len(v), (fmi2Real * len(v))()) for s, v in reads.items()}
-        writes = {}  # destination -> (its input vrs, count, values, [(source, position in its read)])
+        # every source's outputs side by side in one buffer, each destination's inputs as
+        # positions in it.  FMPy's getReal/setReal build their ctypes arrays anew at every
+        # call; a loop that makes a million calls a simulated second keeps them and calls
+        # FMPy's fmi2GetReal / fmi2SetReal (the FMI functions, status checked by FMPy) on them
+        offset, total = {}, 0
+        for s, v in reads.items():
+            offset[s], total = total, total + len(v)
+        values = (fmi2Real * total)()
+        buffer = np.ctypeslib.as_array(values)
+        got = {s: ((fmi2ValueReference * len(v))(*v), len(v), (fmi2Real * len(v)).from_buffer(values, 8 * offset[s]))
+               for s, v in reads.items()}
+        writes = {}  # destination -> (its input vrs, count, values, their positions in the buffer, sources)
         for d in dict.fromkeys(d for _, _, d, _ in wires):
-            pairs = [(dv, (s, reads[s].index(sv))) for s, sv, dd, dv in wires if dd == d]
-            writes[d] = ((fmi2ValueReference * len(pairs))(*[dv for dv, _ in pairs]), len(pairs),
-                         (fmi2Real * len(pairs))(), [src for _, src in pairs])
+            pairs = [(dv, s, offset[s] + reads[s].index(sv)) for s, sv, dd, dv in wires if dd == d]
+            into = (fmi2Real * len(pairs))()
+            writes[d] = ((fmi2ValueReference * len(pairs))(*[dv for dv, _, _ in pairs]), len(pairs), into,
+                         np.ctypeslib.as_array(into), np.array([i for _, _, i in pairs]),
+                         list(dict.fromkeys(s for _, s, _ in pairs)))
 
         def read(s):
             fmus[s].fmi2GetReal(fmus[s].component, *got[s])
 
         def write(d):
-            vrs, count, values, srcs = writes[d]
-            for j, (s, i) in enumerate(srcs):
-                values[j] = got[s][2][i]
-            fmus[d].fmi2SetReal(fmus[d].component, vrs, count, values)
+            vrs, count, into, view, where, _ = writes[d]
+            np.take(buffer, where, out=view)
+            fmus[d].fmi2SetReal(fmus[d].component, vrs, count, into)
+
+        def step(fmu, t):
+            fmu.fmi2DoStep(fmu.component, t, h, fmi2True)
 
         n, h = int(round(duration * fs)), 1.0 / fs
         dte = {m: np.empty(n) for m in system.stages}
+        first = {m: offset[m] for m in system.stages}  # each mesh's DTE, in the buffer
         t0, c0 = time.perf_counter(), time.process_time()
         for k in range(n):
             if gauss_seidel:
                 for m in dte:
                     read(m)
-                    dte[m][k] = got[m][2][0]
+                    dte[m][k] = buffer[first[m]]
                 for name, fmu in fmus.items():
                     if name in writes:
-                        for s in dict.fromkeys(src for src, _ in writes[name][3]):
+                        for s in writes[name][5]:
                             read(s)
                         write(name)
-                    fmu.doStep(k * h, h)
+                    step(fmu, k * h)
             else:
                 for s in got:
                     read(s)
                 for m in dte:
-                    dte[m][k] = got[m][2][0]
+                    dte[m][k] = buffer[first[m]]
                 for d in writes:
                     write(d)
                 for fmu in fmus.values():
-                    fmu.doStep(k * h, h)
+                    step(fmu, k * h)
         if timing is not None:
             timing.update(loop_s=time.perf_counter() - t0, loop_cpu_s=time.process_time() - c0)
         for fmu in fmus.values():
