@@ -1,7 +1,7 @@
 """Benchmark: memory per instantiate/step/free cycle of each FMU kind.
 
 Builds the five FMUs from this checkout, then runs ``--cycles`` cycles of each kind in a
-fresh interpreter (``tests/fmus/leak.py``: fmi2Instantiate ... one fmi2DoStep ...
+fresh interpreter (``tests/fmus/leak.py``: fmi2Instantiate ... three fmi2DoStep ...
 fmi2FreeInstance through FMPy's FMU2Slave) and prints per kind the RSS growth per cycle
 after ``--warmup`` cycles, len(sys.path) after the warm-up and at the end, the number of
 slave classes alive at the end, the child's exit status and its wall time.

@@ -10,7 +10,9 @@ use as they are.
 
 Initial conditions are the reference engine's operating point (speeds, static deflection,
 the speed controller's feed-forward torque), so both engines start from the same state.
-The FMUs are driven through FMPy's low-level API (``fmpy.fmi2.FMU2Slave``).
+The FMUs are loaded, instantiated and initialised through FMPy's low-level API
+(``fmpy.fmi2.FMU2Slave``); the communication steps are one compiled loop of the same FMI
+calls (:mod:`gearcore.fmi.steploop`).
 """
 
 from __future__ import annotations
@@ -73,7 +75,8 @@ class CoSimulation:
     only give their constant stiffness and damping, read once; an FMU you put in their place
     (``fmu_files``) is stepped and read every step.  Initial conditions are the reference
     engine's operating point, so both engines start from the same state.  The FMUs are
-    driven through FMPy's low-level API (``fmpy.fmi2.FMU2Slave``).
+    set up through FMPy's low-level API (``fmpy.fmi2.FMU2Slave``) and stepped by a compiled
+    loop of their FMI functions (:mod:`gearcore.fmi.steploop`).
 
     Parameters
     ----------

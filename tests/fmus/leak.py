@@ -7,7 +7,7 @@ Run in a fresh interpreter (one per kind), by ``tests/fmus/test_fmu_leak.py`` an
 
 Each cycle is the FMI sequence a master runs for one instance, through FMPy's low-level
 ``FMU2Slave``: fmi2Instantiate, fmi2SetupExperiment, fmi2EnterInitializationMode,
-(parameters), fmi2ExitInitializationMode, one fmi2DoStep, fmi2Terminate, fmi2FreeInstance.
+(parameters), fmi2ExitInitializationMode, three fmi2DoStep, fmi2Terminate, fmi2FreeInstance.
 The per-cycle parameters are cheap (a spur GearMesh with one slice and 8 table points), so
 1000 cycles measure what an instantiation costs, not the physics.  After ``--warmup``
 cycles (the first ones import numpy, numba and gearcore and fill caches) and at the end it
@@ -88,7 +88,8 @@ def main(argv=None) -> int:
                 setter = {"Real": fmu.setReal, "Integer": fmu.setInteger, "String": fmu.setString}[var.type]
                 setter([var.valueReference], [value])
             fmu.exitInitializationMode()
-            fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=h)
+            for k in range(3):  # the first through Python, which arms the compiled step the shim runs next
+                fmu.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
             fmu.terminate()
             fmu.freeInstance()
             del fmu  # FMPy's freeInstance also dlcloses the binary: a host that loads per instance

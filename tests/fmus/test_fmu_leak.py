@@ -1,7 +1,7 @@
 """No leak: 1000 instantiate/step/free cycles of each kind keep RSS and sys.path flat.
 
 Each kind runs in its own fresh interpreter (``leak.py``): fmi2Instantiate,
-fmi2SetupExperiment, fmi2EnterInitializationMode, fmi2ExitInitializationMode, one fmi2DoStep,
+fmi2SetupExperiment, fmi2EnterInitializationMode, fmi2ExitInitializationMode, three fmi2DoStep,
 fmi2Terminate, fmi2FreeInstance, 1000 times through FMPy's FMU2Slave, sampled after 200
 cycles (imports and caches warmed) and at the end, then a normal interpreter exit.
 
