@@ -73,7 +73,7 @@ def main(argv=None) -> int:
         (tmp / "before").mkdir()
         built = {Path(p).stem.removeprefix("Gearcore"): Path(p) for p, _ in build_all(tmp / "fixed", kinds)}
         n = args.cycles - args.warmup
-        print(f"{args.cycles} cycles per kind (instantiate, setup, init, 1 doStep, terminate, free), "
+        print(f"{args.cycles} cycles per kind (instantiate, setup, init, 3 doSteps, terminate, free), "
               f"RSS growth over the last {n}")
         print(f"{'kind':9} {'':7} {'KB/cycle':>9} {'RSS +MB':>8} {'sys.path':>9} {'classes':>8} {'exit':>5} {'wall s':>7}")
         for kind in kinds:
