@@ -5,8 +5,8 @@
 
 The loop below uses FMPy's documented low-level API only (FMU2Slave: instantiate,
 setupExperiment, enterInitializationMode, set*, exitInitializationMode, terminate,
-freeInstance, and in the loop the FMI functions fmi2GetReal, fmi2SetReal and fmi2DoStep on
-arrays made once).  gearcore gives it three lists of data, the same the SSP
+freeInstance, and in the loop the FMU's FMI functions fmi2GetReal, fmi2SetReal and
+fmi2DoStep as FMPy binds them, on arrays made once).  gearcore gives it three lists of data, the same the SSP
 and OSP exports write: each component's FMU start values at the operating point
 (component_parameters), the connected inputs' values at t = 0 (initial_inputs) and the
 connections (fmu_connections, with their role: "far" = the motion of the body across a
@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2True, fmi2ValueReference
+from fmpy.fmi2 import FMU2Slave, fmi2Real, fmi2True, fmi2ValueReference, fmi2Warning
 
 from gearcore.dynamics.description import load_description
 from gearcore.dynamics.reference import ReferenceModel
@@ -115,33 +115,49 @@ def cosimulate(system, fs, duration, fmu_dir=DEFAULT_FMU_DIR, fmu_files=None, ga
                 reads[s].append(sv)
         # every source's outputs side by side in one buffer, each destination's inputs as
         # positions in it.  FMPy's getReal/setReal build their ctypes arrays anew at every
-        # call; a loop that makes a million calls a simulated second keeps them and calls
-        # FMPy's fmi2GetReal / fmi2SetReal (the FMI functions, status checked by FMPy) on them
+        # call, and its wrappers of the FMI functions add about 0.3 us a call; a loop that
+        # makes a million calls a simulated second keeps the arrays and calls the FMU's own
+        # FMI functions (fmu.dll, with FMPy's ctypes signatures), checking each status
         offset, total = {}, 0
         for s, v in reads.items():
             offset[s], total = total, total + len(v)
         values = (fmi2Real * total)()
         buffer = np.ctypeslib.as_array(values)
-        got = {s: ((fmi2ValueReference * len(v))(*v), len(v), (fmi2Real * len(v)).from_buffer(values, 8 * offset[s]))
-               for s, v in reads.items()}
-        writes = {}  # destination -> (its input vrs, count, values, their positions in the buffer, sources)
+        gets = {s: (fmus[s].dll.fmi2GetReal, fmus[s].component, (fmi2ValueReference * len(v))(*v), len(v),
+                    (fmi2Real * len(v)).from_buffer(values, 8 * offset[s]))
+                for s, v in reads.items()}
+        sets = {}  # destination -> (fmi2SetReal, component, its input vrs, count, values, their view,
+        #                            their positions in the buffer)
+        sources = {}  # destination -> the FMUs it reads from (Gauss-Seidel reads them just before)
         for d in dict.fromkeys(d for _, _, d, _ in wires):
             pairs = [(dv, s, offset[s] + reads[s].index(sv)) for s, sv, dd, dv in wires if dd == d]
             into = (fmi2Real * len(pairs))()
-            writes[d] = ((fmi2ValueReference * len(pairs))(*[dv for dv, _, _ in pairs]), len(pairs), into,
-                         np.ctypeslib.as_array(into), np.array([i for _, _, i in pairs]),
-                         list(dict.fromkeys(s for _, s, _ in pairs)))
+            sets[d] = (fmus[d].dll.fmi2SetReal, fmus[d].component, (fmi2ValueReference * len(pairs))(*[dv for dv, _, _ in pairs]),
+                       len(pairs), into, np.ctypeslib.as_array(into), np.array([i for _, _, i in pairs]))
+            sources[d] = list(dict.fromkeys(s for _, s, _ in pairs))
+        steps = {name: (fmu.dll.fmi2DoStep, fmu.component) for name, fmu in fmus.items()}
+
+        def failed(call, name, status):
+            raise RuntimeError(f"{name}: {call} returned status {status} (see the FMU's log)")
 
         def read(s):
-            fmus[s].fmi2GetReal(fmus[s].component, *got[s])
+            get, c, vrs, count, into = gets[s]
+            status = get(c, vrs, count, into)
+            if status > fmi2Warning:
+                failed("fmi2GetReal", s, status)
 
         def write(d):
-            vrs, count, into, view, where, _ = writes[d]
+            put, c, vrs, count, into, view, where = sets[d]
             np.take(buffer, where, out=view)
-            fmus[d].fmi2SetReal(fmus[d].component, vrs, count, into)
+            status = put(c, vrs, count, into)
+            if status > fmi2Warning:
+                failed("fmi2SetReal", d, status)
 
-        def step(fmu, t):
-            fmu.fmi2DoStep(fmu.component, t, h, fmi2True)
+        def step(name, t):
+            do_step, c = steps[name]
+            status = do_step(c, t, h, fmi2True)
+            if status > fmi2Warning:
+                failed(f"fmi2DoStep at t = {t:.6g} s", name, status)
 
         n, h = int(round(duration * fs)), 1.0 / fs
         dte = {m: np.empty(n) for m in system.stages}
@@ -152,21 +168,29 @@ def cosimulate(system, fs, duration, fmu_dir=DEFAULT_FMU_DIR, fmu_files=None, ga
                 for m in dte:
                     read(m)
                     dte[m][k] = buffer[first[m]]
-                for name, fmu in fmus.items():
-                    if name in writes:
-                        for s in writes[name][5]:
+                for name in fmus:
+                    if name in sets:
+                        for s in sources[name]:
                             read(s)
                         write(name)
-                    step(fmu, k * h)
-            else:
-                for s in got:
-                    read(s)
+                    step(name, k * h)
+            else:  # read(), write() and step() written out: a million calls a simulated second
+                for s, (get, c, vrs, count, into) in gets.items():
+                    status = get(c, vrs, count, into)
+                    if status > fmi2Warning:
+                        failed("fmi2GetReal", s, status)
                 for m in dte:
                     dte[m][k] = buffer[first[m]]
-                for d in writes:
-                    write(d)
-                for fmu in fmus.values():
-                    step(fmu, k * h)
+                for d, (put, c, vrs, count, into, view, where) in sets.items():
+                    np.take(buffer, where, out=view)
+                    status = put(c, vrs, count, into)
+                    if status > fmi2Warning:
+                        failed("fmi2SetReal", d, status)
+                t = k * h
+                for name, (do_step, c) in steps.items():
+                    status = do_step(c, t, h, fmi2True)
+                    if status > fmi2Warning:
+                        failed(f"fmi2DoStep at t = {t:.6g} s", name, status)
         if timing is not None:
             timing.update(loop_s=time.perf_counter() - t0, loop_cpu_s=time.process_time() - c0)
         for fmu in fmus.values():

@@ -3,8 +3,9 @@ from there (written from FMPy's documented low-level API only, no gearcore maste
 
 Each FMU is an ``fmpy.fmi2.FMU2Slave``, set up with ``instantiate``, ``setupExperiment``,
 ``enterInitializationMode``, ``setReal``/``setInteger``/``setString``,
-``exitInitializationMode``, then driven with ``getReal``, ``setReal`` and ``doStep`` at the
-seed 004 sampling step, 1/25600 s.  The wiring is the list of connections a user would draw
+``exitInitializationMode``, then driven with the FMU's own ``fmi2GetReal``, ``fmi2SetReal``
+and ``fmi2DoStep`` (as FMPy binds them, each status checked) at the seed 004 sampling step,
+1/25600 s.  The wiring is the list of connections a user would draw
 (gearcore.fmi.interface.fmu_connections, the same list the SSP export writes) and the start
 values are the FMUs' parameters at the operating point (as the SSP parameter sets).
 
@@ -48,3 +49,13 @@ def test_plain_loop_agrees_with_the_reference_engine(fmu_dir, order):   # confte
         err = np.sqrt(np.mean((a - b) ** 2)) / np.std(a)
         assert err < 0.02, (order, m, err)
         assert_lines_agree(system, m, a, b, FS)
+
+
+def test_a_refused_step_stops_the_loop_naming_the_fmu(fmu_dir):
+    # 10 Hz: a 0.1 s step, past the 1 ms a gear stage takes; the first body in the list
+    # that refuses it (fmi2Discard, 2) stops the loop with its name, the call and the status
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        system = load_description(SYSTEMS / "two_stage_spur").build("healthy")
+    with pytest.raises(RuntimeError, match=r"^motor: fmi2DoStep at t = 0 s returned status 2 "):
+        cosimulate(system, 10.0, 0.2, fmu_dir)
