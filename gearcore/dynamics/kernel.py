@@ -21,8 +21,7 @@ import numba as nb
 import numpy as np
 
 from ..base.jit import CACHE
-from .laws import (LAW_CURVE, curve_torque, fluctuation, mesh_force, periodic_position, pitch_error, spring_damper,
-                   torque_law)
+from .laws import LAW_CURVE, curve_torque, fluctuation, mesh_force, pitch_error, spring_damper, torque_law
 
 
 def _invalidate_stale_cache() -> None:
@@ -75,6 +74,7 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
               m_idx, m_coef, m_ang, m_n, m_tab, m_arm1, m_arm2, m_period, m_damp_mode, m_damp, m_b,
               m_te, m_fric, m_rotp, m_rotg,
               s_dof, s_code, s_par, s_cw, s_ct, s_sign, s_state, f_sos, f_z,
+              m_cnt, m_dof, m_cf, m_step, flags,
               out_y, out_acc, out_mesh, out_src, raw_y, raw_acc, raw_mesh, raw_src, lam_limit):
     """Advance ``y`` by ``n_out`` output intervals of ``sub`` RK4 steps of size ``h``.
 
@@ -99,51 +99,60 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
     # every captured array at every call, 3/4 of the whole kernel's time (a
     # one-DOF rotor took 0.65 us per RK4 step).
     ns = y.shape[0]
-    kk = np.empty((4, ns))          # RK4 stages; row 0 is also the derivative at the state
-    tmp = np.empty(ns)
     nm = m_idx.shape[0]
-    mo = np.empty((nm, 4))
-    so = np.empty(s_dof.shape[0])
-    f = np.empty(n)
+    nsrc = s_dof.shape[0]
     nq = ns - 3                      # positions, velocities, controller states
     ne = nq                          # the three energy integrals follow
-    nsrc = s_dof.shape[0]
     nsec = f_sos.shape[0]
-    chan = np.empty(nq + n + 5 * nm + nsrc)
-    na = m_idx.shape[1]
+    nch = nq + n + 5 * nm + nsrc
+    # The filter states ``f_z`` are used in place, section-major with the channels
+    # contiguous: the filter runs one section over all channels at a time, a loop of
+    # independent channels the compiler vectorises, with the section's coefficients in
+    # registers.  The working arrays the hot loop writes are each allocated here: memory of
+    # a fresh allocation is known to alias nothing else, which lets the compiler keep values
+    # in registers across the stores and vectorise without run-time overlap checks (views of
+    # one scratch array made once per Kernel saved the allocations and cost more: 8 % on the
+    # reference engine).
+    if f_z.shape[0] != nsec + 1 or f_z.shape[2] != nch or m_cnt.shape[0] != nm or flags.shape[0] < 2:
+        raise ValueError("integrate: filter states or mesh terms of another model")
+    kk = np.empty((4, ns))          # RK4 stages; row 0 is also the derivative at the state
+    tmp = np.empty(ns)
+    mo = np.empty((nm, 4))
+    so = np.empty(nsrc)
+    f = np.empty(n)
+    chan = np.empty(nch)
+    # the sub-step's start and the RK4-weighted means: one allocation
+    sm = np.empty(2 * ns + 4 * nm + nsrc)
+    y0 = sm[0:ns]
+    d0 = sm[ns:2 * ns]
+    mo0 = sm[2 * ns:2 * ns + 2 * nm].reshape((nm, 2))          # deflection and its rate at the sub-step's start
+    amo = sm[2 * ns + 2 * nm:2 * ns + 4 * nm].reshape((nm, 2))  # RK4-weighted means of the mesh force and stiffness
+    aso = sm[2 * ns + 4 * nm:]
+    kfl = np.zeros(nm)                  # each mesh's period count and table segment at the
+    kti = np.zeros(nm, dtype=np.int64)  # evaluation before (the table lookup, below)
     # with the sensor filter on, it is fed each channel's mean over the sub-step (see below)
     means = nsec > 0
-    y0 = np.empty(ns)
-    d0 = np.empty(ns)
-    mo0 = np.empty((nm, 2))          # deflection and its rate at the sub-step's start
-    amo = np.empty((nm, 2))          # RK4-weighted means of the mesh force and stiffness
-    aso = np.empty(nsrc)
-    nch = chan.shape[0]
-    # The filter states, section-major with the channels contiguous (f_z is channel-major):
-    # the filter then runs one section over all channels at a time, a loop of independent
-    # channels the compiler vectorises, with the section's coefficients in registers.
-    # Each channel's operations stay those of the channel-major loop, in the same order.
-    zl = np.empty((nsec + 1, 2, nch))
-    for c in range(nch):
-        for q in range(nsec + 1):
-            zl[q, 0, c] = f_z[c, q, 0]
-            zl[q, 1, c] = f_z[c, q, 1]
+    # Indices read from the model's arrays index as unsigned: a signed one gets numba's
+    # negative-index wrap-around (three instructions an access, on every access of the
+    # right-hand side); the model's indices are never negative (-1 marks a missing
+    # spring end, tested before use).
+    un = np.uint64(n)
 
-    # Per run, not per evaluation: each mesh's degrees of freedom without the padding (the
-    # same terms in the same order as the padded row), and its table's node spacing.
-    m_cnt = np.zeros(nm, dtype=np.int64)
-    m_dof = np.zeros((nm, na), dtype=np.int64)
-    m_cf = np.zeros((nm, na))
-    m_step = np.empty(nm)
+    # Per run, not per evaluation: whether any mesh has a pitch error and any source a slow
+    # fluctuation (the variability models, off in most runs).  Without them the right-hand side
+    # skips their branches: the same result, as fluctuation() is exactly 1.0 and a mesh
+    # without pitch error adds nothing.
+    # They are read from ``flags`` at each use: a loop-invariant local let the compiler
+    # duplicate the whole evaluation loop per combination, which cost the reference engine
+    # more than the branches it saved.
+    flags[0] = 0
     for m in range(nm):
-        k = 0
-        for a in range(na):
-            if m_idx[m, a] >= 0:
-                m_dof[m, k] = m_idx[m, a]
-                m_cf[m, k] = m_coef[m, a]
-                k += 1
-        m_cnt[m] = k
-        m_step[m] = m_period[m] / m_n[m]
+        if m_te[m, 3] != 0.0:
+            flags[0] = 1
+    flags[1] = 0
+    for s in range(nsrc):
+        if s_par[s, 6] != 0.0 or s_par[s, 9] != 0.0 or s_par[s, 12] != 0.0:
+            flags[1] = 1
 
     t = t0
     te = t0
@@ -151,15 +160,20 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
     # intermediate points and at its end (the next sub-step's first stage and the outputs)
     evaluations = 1 if sub == 0 else 1 + 4 * sub * n_out
     done = 0                         # sub-steps completed
+    # The stage counts up and wraps (no modulo); the first three stages differ only in the
+    # row of kk and the step fraction: (0.5 h) kk and t + 0.5 h as before, the same operations.
+    hs = 0.5 * h
+    h6 = h / 6.0
+    stage = 3
     for e in range(evaluations):
         if e == 0:
             for i in range(ns):
                 tmp[i] = y[i]
             dst = 0
         else:
-            stage = (e - 1) % 4
-            if stage == 0:
-                if means:  # the sub-step's start, and its share of the RK4-weighted means
+            stage = 0 if stage == 3 else stage + 1
+            if stage < 3:
+                if stage == 0 and means:  # the sub-step's start, and its share of the RK4-weighted means
                     for i in range(ns):
                         y0[i] = y[i]
                         d0[i] = kk[0, i]
@@ -170,23 +184,14 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
                         amo[m, 1] = mo[m, 2] / 6.0
                     for s in range(nsrc):
                         aso[s] = so[s] / 6.0
+                a = h if stage == 2 else hs
                 for i in range(ns):
-                    tmp[i] = y[i] + 0.5 * h * kk[0, i]
-                te = t + 0.5 * h
-                dst = 1
-            elif stage == 1:
-                for i in range(ns):
-                    tmp[i] = y[i] + 0.5 * h * kk[1, i]
-                te = t + 0.5 * h
-                dst = 2
-            elif stage == 2:
-                for i in range(ns):
-                    tmp[i] = y[i] + h * kk[2, i]
-                te = t + h
-                dst = 3
+                    tmp[i] = y[i] + a * kk[stage, i]
+                te = t + a
+                dst = stage + 1
             else:
                 for i in range(ns):
-                    y[i] += h / 6.0 * (kk[0, i] + 2.0 * kk[1, i] + 2.0 * kk[2, i] + kk[3, i])
+                    y[i] += h6 * (kk[0, i] + 2.0 * kk[1, i] + 2.0 * kk[2, i] + kk[3, i])
                 t += h
                 te = t
                 for i in range(ns):
@@ -200,13 +205,14 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
         p_exc = 0.0
         p_src = 0.0
         for s in range(spr_i.shape[0]):
-            i = spr_i[s]
+            i = np.uint64(spr_i[s])
             j = spr_j[s]
+            ju = np.uint64(j)
             dx = tmp[i]
-            dv = tmp[n + i]
+            dv = tmp[un + i]
             if j >= 0:
-                dx -= tmp[j]
-                dv -= tmp[n + j]
+                dx -= tmp[ju]
+                dv -= tmp[un + ju]
             else:
                 sa = te - spr_anchor[s, 0]
                 dx -= spr_anchor[s, 1] + sa * (spr_anchor[s, 2] + sa * (0.5 * spr_anchor[s, 3]))
@@ -214,26 +220,68 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
             force = spring_damper(spr_k[s], spr_c[s], dx, dv)
             f[i] -= force
             if j >= 0:
-                f[j] += force
+                f[ju] += force
             p_diss += spr_c[s] * dv * dv
         for m in range(nm):
             lam = 0.0
             lamd = 0.0
             for a in range(m_cnt[m]):
-                d = m_dof[m, a]
+                d = np.uint64(m_dof[m, a])
                 lam += m_cf[m, a] * tmp[d]
-                lamd += m_cf[m, a] * tmp[n + d]
-            theta = tmp[m_ang[m]]
-            omega = tmp[n + m_ang[m]]
+                lamd += m_cf[m, a] * tmp[un + d]
+            dang = np.uint64(m_ang[m])
+            theta = tmp[dang]
+            omega = tmp[un + dang]
             ev, evd, _ = _te(m_te[m, 0], m_te[m, 1], m_te[m, 2], theta, omega, 0.0)
-            if m_te[m, 3] != 0.0:  # per-tooth pitch deviations of either gear
+            if flags[0] and m_te[m, 3] != 0.0:  # per-tooth pitch deviations of either gear
                 pe, ped, _ = pitch_error(m_te, m, theta, omega, 0.0, tmp[m_rotg[m]], tmp[n + m_rotg[m]], 0.0)
                 ev += pe
                 evd += ped
             lam -= ev
             lamd -= evd
-            # laws.periodic_lookup, its node spacing per run and its position shared by the tables
-            ti, tj, tf = periodic_position(m_n[m], m_step[m], m_period[m], theta)
+            # laws.periodic_position (its node spacing per run, its position shared by the
+            # tables), with the period count k = floor(theta / period) and the segment i
+            # guessed from the evaluation before and checked after.  The reduction theta -
+            # period k, the division by the spacing and the table's reads then start without
+            # waiting for the division and floor that give k and the conversion that gives i:
+            # these were on the chain from one RK4 stage to the next, and the check is not (a
+            # branch the processor predicts).  A wrong guess (a node or a period boundary
+            # crossed, the first evaluation of a call: 2.5 % of them on two_stage_spur) takes
+            # the pass again with the exact k and i; theta = 0 always does (-0.0 and 0.0
+            # reduce differently).  Either way the numbers are periodic_position's.
+            per = m_period[m]
+            nt = m_n[m]
+            fk = kfl[m]
+            ti = kti[m]
+            exact = False
+            while True:
+                ar = theta - per * fk
+                pos = ar / m_step[m]
+                if exact:
+                    ti = int(pos)
+                    if ti >= nt:
+                        ti = nt - 1
+                    if ti < 0:  # only a non-finite angle: a node index rather than a read outside the table
+                        ti = 0
+                    break
+                q = np.floor(theta / per)
+                ii = int(pos)
+                if ii >= nt:
+                    ii = nt - 1
+                if ii < 0:
+                    ii = 0
+                if q == fk and ii == ti and theta != 0.0:
+                    break
+                fk = q
+                kfl[m] = q
+                exact = True
+            kti[m] = ti
+            tf = pos - ti
+            tj = ti + 1
+            if tj == nt:
+                tj = 0
+            ti = np.uint64(ti)
+            tj = np.uint64(tj)
             slope = (m_tab[m, tj] - m_tab[m, ti]) / m_step[m]
             km = m_tab[m, ti] + tf * (m_tab[m, tj] - m_tab[m, ti])
             if m_damp_mode[m] == 1:
@@ -242,7 +290,7 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
                 cm = m_damp[m]
             force = mesh_force(km, cm, lam, lamd, m_b[m])
             for a in range(m_cnt[m]):
-                f[m_dof[m, a]] -= force * m_cf[m, a]
+                f[np.uint64(m_dof[m, a])] -= force * m_cf[m, a]
             fl = lam
             if m_b[m] > 0.0:
                 fl = lam - m_b[m] if lam > m_b[m] else (lam + m_b[m] if lam < -m_b[m] else 0.0)
@@ -262,19 +310,21 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
             mo[m, 2] = km
             mo[m, 3] = lamd
         for s in range(nsrc):
-            d = s_dof[s]
+            d = np.uint64(s_dof[s])
             st = s_state[s]
             integ = tmp[2 * n + st] if st >= 0 else 0.0
             # the law's slow fluctuation at this RK4 stage's own time te
-            g = fluctuation(te, (s_par[s, 6], s_par[s, 7], s_par[s, 8], s_par[s, 9], s_par[s, 10],
-                                 s_par[s, 11], s_par[s, 12], s_par[s, 13], s_par[s, 14]))
+            g = 1.0
+            if flags[1]:
+                g = fluctuation(te, (s_par[s, 6], s_par[s, 7], s_par[s, 8], s_par[s, 9], s_par[s, 10],
+                                     s_par[s, 11], s_par[s, 12], s_par[s, 13], s_par[s, 14]))
             if s_code[s] == LAW_CURVE:  # its table's slices are counted references: not on the common path
-                tq, di = g * curve_torque(s_cw[s], s_ct[s], tmp[n + d]), 0.0
+                tq, di = g * curve_torque(s_cw[s], s_ct[s], tmp[un + d]), 0.0
             else:
                 tq, di = torque_law(s_code[s], (s_par[s, 0], s_par[s, 1], s_par[s, 2], s_par[s, 3],
-                                                s_par[s, 4], s_par[s, 5]), tmp[n + d], integ, te, g)
+                                                s_par[s, 4], s_par[s, 5]), tmp[un + d], integ, te, g)
             f[d] += s_sign[s] * tq
-            p_src += s_sign[s] * tq * tmp[n + d]
+            p_src += s_sign[s] * tq * tmp[un + d]
             so[s] = tq
             if st >= 0:
                 kk[dst, 2 * n + st] = di
@@ -304,7 +354,6 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
                 if not (abs(mo[m, 0]) < lam_limit):
                     bad = True
             if bad:
-                _store_filter(zl, f_z, nsec, nch)
                 return (done - 1) // sub, STATUS_DIVERGED
 
         last = done == sub * n_out
@@ -323,7 +372,7 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
                     acc += m_cf[m, a] * kk[0, n + m_dof[m, a]]
                 dang = m_ang[m]
                 _, _, edd = _te(m_te[m, 0], m_te[m, 1], m_te[m, 2], y[dang], y[n + dang], kk[0, n + dang])
-                if m_te[m, 3] != 0.0:
+                if flags[0] and m_te[m, 3] != 0.0:
                     gang = m_rotg[m]
                     _, _, ped = pitch_error(m_te, m, y[dang], y[n + dang], kk[0, n + dang], y[gang], y[n + gang],
                                             kk[0, n + gang])
@@ -372,9 +421,9 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
             # states' last row.
             for c in range(nch):
                 v = chan[c]
-                chan[c] = 11.0 / 6.0 * v - 7.0 / 6.0 * zl[nsec, 0, c] + zl[nsec, 1, c] / 3.0
-                zl[nsec, 1, c] = zl[nsec, 0, c]
-                zl[nsec, 0, c] = v
+                chan[c] = 11.0 / 6.0 * v - 7.0 / 6.0 * f_z[nsec, 0, c] + f_z[nsec, 1, c] / 3.0
+                f_z[nsec, 1, c] = f_z[nsec, 0, c]
+                f_z[nsec, 0, c] = v
         # sensor model: causal low-pass over every sub-step (transposed direct form II
         # biquads), so the samples carry no aliased content (docs/architecture.md)
         for q in range(nsec):
@@ -385,23 +434,36 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
             a2 = f_sos[q, 5]
             for c in range(nch):
                 v = chan[c]
-                yv = b0 * v + zl[q, 0, c]
-                zl[q, 0, c] = b1 * v - a1 * yv + zl[q, 1, c]
-                zl[q, 1, c] = b2 * v - a2 * yv
+                yv = b0 * v + f_z[q, 0, c]
+                f_z[q, 0, c] = b1 * v - a1 * yv + f_z[q, 1, c]
+                f_z[q, 1, c] = b2 * v - a2 * yv
                 chan[c] = yv
         if done % sub == 0:
             _record(done // sub - 1, y, chan, nq, n, nm, nsrc, out_y, out_acc, out_mesh, out_src)
-    _store_filter(zl, f_z, nsec, nch)
     return n_out, STATUS_OK
 
 
 @nb.njit(**_JIT)
-def _store_filter(zl, f_z, nsec, nch):
-    """The section-major filter states ``zl`` back into the channel-major ``f_z``."""
-    for c in range(nch):
-        for q in range(nsec + 1):
-            f_z[c, q, 0] = zl[q, 0, c]
-            f_z[c, q, 1] = zl[q, 1, c]
+def mesh_terms(m_idx, m_coef, m_period, m_n):
+    """Each mesh's degrees of freedom without the padding of ``m_idx`` (the same terms in
+    the same order as the padded row): counts, DOF indices and coefficients, and its
+    table's node spacing.  Once per Kernel, compiled so that a zero node count raises as
+    the kernel's own division did."""
+    nm, na = m_idx.shape
+    m_cnt = np.zeros(nm, dtype=np.int64)
+    m_dof = np.zeros((nm, na), dtype=np.int64)
+    m_cf = np.zeros((nm, na))
+    m_step = np.empty(nm)
+    for m in range(nm):
+        k = 0
+        for a in range(na):
+            if m_idx[m, a] >= 0:
+                m_dof[m, k] = m_idx[m, a]
+                m_cf[m, k] = m_coef[m, a]
+                k += 1
+        m_cnt[m] = k
+        m_step[m] = m_period[m] / m_n[m]
+    return m_cnt, m_dof, m_cf, m_step
 
 
 @nb.njit(**_JIT)
@@ -428,6 +490,10 @@ KERNEL_FIELDS = ("n", "inv_m", "spr_i", "spr_j", "spr_k", "spr_c", "spr_anchor",
                  "m_idx", "m_coef", "m_ang", "m_n", "m_tab", "m_arm1", "m_arm2", "m_period",
                  "m_damp_mode", "m_damp", "m_b", "m_te", "m_fric", "m_rotp", "m_rotg",
                  "s_dof", "s_code", "s_par", "s_cw", "s_ct", "s_sign", "s_state", "f_sos", "f_z")
+#: What :class:`Kernel` derives from them, made once per Kernel, in the order :func:`integrate`
+#: takes them after :data:`KERNEL_FIELDS`: the meshes' compacted terms (:func:`mesh_terms`),
+#: and the flags of the variability models (set by each call).
+KERNEL_DERIVED = ("m_cnt", "m_dof", "m_cf", "m_step", "flags")
 
 
 class Recording:
@@ -460,7 +526,7 @@ class Kernel:
         self.channels = 2 * arrays["n"] + n_ctrl + arrays["n"] + 5 * arrays["m_idx"].shape[0] \
             + arrays["s_dof"].shape[0]
         arrays.setdefault("f_sos", np.zeros((0, 6)))
-        arrays.setdefault("f_z", np.zeros((self.channels, arrays["f_sos"].shape[0] + 1, 2)))
+        arrays.setdefault("f_z", np.zeros((arrays["f_sos"].shape[0] + 1, 2, self.channels)))
         missing = [f for f in KERNEL_FIELDS if f not in arrays]
         if missing:
             raise TypeError(f"Kernel needs {', '.join(missing)}")
@@ -468,24 +534,33 @@ class Kernel:
             setattr(self, f, arrays[f])
         self.n_controller = n_ctrl
         self._scratch = None
-        self._args = tuple(getattr(self, f) for f in KERNEL_FIELDS)
+        # The model's arrays do not change after this (the ports' couplings, s_par column 0
+        # and the sensor aside), so the meshes' compacted terms are made here, not per call.
+        self.m_cnt, self.m_dof, self.m_cf, self.m_step = mesh_terms(self.m_idx, self.m_coef, self.m_period,
+                                                                    self.m_n)
+        self.flags = np.zeros(2, dtype=np.int64)
+        self._pack()
+
+    def _pack(self) -> None:
+        self._args = tuple(getattr(self, f) for f in KERNEL_FIELDS + KERNEL_DERIVED)
 
     def set_sensor(self, sos, channels_now=None) -> None:
         """Use the sensor filter ``sos`` (second-order sections, or None for plain samples),
         with its states at rest at the channel values ``channels_now`` (a raw record)."""
         sos = np.zeros((0, 6)) if sos is None else np.ascontiguousarray(sos, dtype=float)
         self.f_sos = sos
-        # the states of each section, and one more row: each channel's last two sub-step means
-        self.f_z = np.zeros((self.channels, sos.shape[0] + 1, 2))
+        # (sections + 1, 2, channels): the states of each section, and one more row: each
+        # channel's last two sub-step means
+        self.f_z = np.zeros((sos.shape[0] + 1, 2, self.channels))
         if sos.shape[0] and channels_now is not None:
-            self.f_z[:, :-1] = steady_state(sos, channels_now)
-            self.f_z[:, -1, :] = np.asarray(channels_now, dtype=float)[:, None]
-        self._args = tuple(getattr(self, f) for f in KERNEL_FIELDS)
+            self.f_z[:-1] = steady_state(sos, channels_now)
+            self.f_z[-1, :, :] = np.asarray(channels_now, dtype=float)[None, :]
+        self._pack()
 
     def set_sos(self, sos) -> None:
         """Replace the filter's coefficients (same order), keeping its states."""
         self.f_sos = np.ascontiguousarray(sos, dtype=float)
-        self._args = tuple(getattr(self, f) for f in KERNEL_FIELDS)
+        self._pack()
 
     def channels_of(self, rec: "Recording", row: int = 0) -> np.ndarray:
         """The recorded channels of a row, in the kernel's filter order."""
@@ -535,13 +610,13 @@ def sensor_sos(cutoff: float, substep: float):
 
 
 def steady_state(sos, x0) -> np.ndarray:
-    """Filter states (channels, sections, 2) at rest with constant inputs ``x0``."""
+    """Filter states (sections, 2, channels) at rest with constant inputs ``x0``."""
     x = np.asarray(x0, dtype=float).copy()
-    z = np.zeros((x.size, sos.shape[0], 2))
+    z = np.zeros((sos.shape[0], 2, x.size))
     for q, (b0, b1, b2, _, a1, a2) in enumerate(sos):
         y = x * (b0 + b1 + b2) / (1.0 + a1 + a2)
-        z[:, q, 1] = b2 * x - a2 * y
-        z[:, q, 0] = b1 * x - a1 * y + z[:, q, 1]
+        z[q, 1] = b2 * x - a2 * y
+        z[q, 0] = b1 * x - a1 * y + z[q, 1]
         x = y
     return z
 
@@ -557,6 +632,7 @@ def port_step(values, in_map, out_map, cache_k, cache_c, law_sources, filtered, 
               m_idx, m_coef, m_ang, m_n, m_tab, m_arm1, m_arm2, m_period, m_damp_mode, m_damp, m_b,
               m_te, m_fric, m_rotp, m_rotg,
               s_dof, s_code, s_par, s_cw, s_ct, s_sign, s_state, f_sos, f_z,
+              m_cnt, m_dof, m_cf, m_step, flags,
               out_y, out_acc, out_mesh, out_src, raw_y, raw_acc, raw_mesh, raw_src, y0, fz0):
     """One communication step of a co-simulated body, from its inputs to its outputs, in one
     call: the FMU's step without Python (gearcore/fmi/framework/slave.py, the fast step).
@@ -596,22 +672,36 @@ def port_step(values, in_map, out_map, cache_k, cache_c, law_sources, filtered, 
             s_par[law_sources + i, 0] = values[in_map[i, 0]]
             for j in range(4):
                 spr_anchor[i, j] = 0.0
-    y0[:] = y
-    fz0[:, :, :] = f_z
+    # plain loops: a slice assignment costs more than these few numbers
+    for i in range(y.shape[0]):
+        y0[i] = y[i]
+    for a in range(f_z.shape[0]):
+        for b in range(f_z.shape[1]):
+            for c in range(f_z.shape[2]):
+                fz0[a, b, c] = f_z[a, b, c]
     _, status = integrate(y, time, h, sub, 1, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_anchor,
                           m_idx, m_coef, m_ang, m_n, m_tab, m_arm1, m_arm2, m_period, m_damp_mode, m_damp,
                           m_b, m_te, m_fric, m_rotp, m_rotg, s_dof, s_code, s_par, s_cw, s_ct, s_sign,
-                          s_state, f_sos, f_z, out_y, out_acc, out_mesh, out_src, raw_y, raw_acc, raw_mesh,
-                          raw_src, 1e-3)
+                          s_state, f_sos, f_z, m_cnt, m_dof, m_cf, m_step, flags,
+                          out_y, out_acc, out_mesh, out_src, raw_y, raw_acc, raw_mesh, raw_src, 1e-3)
     if status == STATUS_DIVERGED:
-        y[:] = y0
-        f_z[:, :, :] = fz0
+        for i in range(y.shape[0]):
+            y[i] = y0[i]
+        for a in range(f_z.shape[0]):
+            for b in range(f_z.shape[1]):
+                for c in range(f_z.shape[2]):
+                    f_z[a, b, c] = fz0[a, b, c]
         return PORT_DIVERGED
     if not filtered:  # the sensor off: the measured outputs are the raw ones
-        out_y[0, :] = raw_y[0, :]
-        out_acc[0, :] = raw_acc[0, :]
-        out_mesh[0, :, :] = raw_mesh[0, :, :]
-        out_src[0, :] = raw_src[0, :]
+        for i in range(out_y.shape[1]):
+            out_y[0, i] = raw_y[0, i]
+        for i in range(out_acc.shape[1]):
+            out_acc[0, i] = raw_acc[0, i]
+        for a in range(out_mesh.shape[1]):
+            for b in range(out_mesh.shape[2]):
+                out_mesh[0, a, b] = raw_mesh[0, a, b]
+        for i in range(out_src.shape[1]):
+            out_src[0, i] = raw_src[0, i]
     now = time + step
     bad = False
     for r in range(out_map.shape[0]):
@@ -646,7 +736,7 @@ def port_step(values, in_map, out_map, cache_k, cache_c, law_sources, filtered, 
 
 # --- port_step behind one array of addresses ----------------------------------------------
 # numba unboxes every array argument of a call from Python (about 0.1 us each): port_step's
-# 46 arrays cost a body FMU's step about as much as its RK4 sub-steps.  port_step_packed
+# 51 arrays cost a body FMU's step about as much as its RK4 sub-steps.  port_step_packed
 # takes them as one int64 array of (address, shape) rows, made once per armed step by
 # pack_port_arrays, and rebuilds each as a view of the same memory, so the compiled call
 # unboxes one array; the arithmetic is port_step's, on the same arrays.
@@ -670,6 +760,7 @@ PORT_ARRAYS = ((np.float64, 1), (np.int64, 2), (np.int64, 2), (np.float64, 1), (
                (np.float64, 1), (np.float64, 1), (np.float64, 2), (np.float64, 1), (np.int64, 1),
                (np.int64, 1), (np.int64, 1), (np.int64, 1), (np.float64, 2), (np.float64, 2),
                (np.float64, 2), (np.float64, 1), (np.int64, 1), (np.float64, 2), (np.float64, 3),
+               (np.int64, 1), (np.int64, 2), (np.float64, 2), (np.float64, 1), (np.int64, 1),
                (np.float64, 2), (np.float64, 2), (np.float64, 3), (np.float64, 2), (np.float64, 2),
                (np.float64, 2), (np.float64, 3), (np.float64, 2), (np.float64, 1), (np.float64, 3))
 
@@ -726,5 +817,6 @@ def port_step_packed(p, law_sources, filtered, time, step, h, sub, n):
                      _f2(p, 16), _f2(p, 17), _f2(p, 18), _f1(p, 19), _i1(p, 20), _f1(p, 21),
                      _f1(p, 22), _f2(p, 23), _f1(p, 24), _i1(p, 25), _i1(p, 26), _i1(p, 27),
                      _i1(p, 28), _f2(p, 29), _f2(p, 30), _f2(p, 31), _f1(p, 32), _i1(p, 33),
-                     _f2(p, 34), _f3(p, 35), _f2(p, 36), _f2(p, 37), _f3(p, 38), _f2(p, 39),
-                     _f2(p, 40), _f2(p, 41), _f3(p, 42), _f2(p, 43), _f1(p, 44), _f3(p, 45))
+                     _f2(p, 34), _f3(p, 35), _i1(p, 36), _i2(p, 37), _f2(p, 38), _f1(p, 39),
+                     _i1(p, 40), _f2(p, 41), _f2(p, 42), _f3(p, 43), _f2(p, 44), _f2(p, 45),
+                     _f2(p, 46), _f3(p, 47), _f2(p, 48), _f1(p, 49), _f3(p, 50))
