@@ -135,7 +135,9 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
     # Indices read from the model's arrays index as unsigned: a signed one gets numba's
     # negative-index wrap-around (three instructions an access, on every access of the
     # right-hand side); the model's indices are never negative (-1 marks a missing
-    # spring end, tested before use).
+    # spring end, tested before use).  They have names of their own (si, ju, d, ua, ui, uj):
+    # numba gives a name one type in the whole function, and a name also used for a signed
+    # index would make them signed again.
     un = np.uint64(n)
 
     # Per run, not per evaluation: whether any mesh has a pitch error and any source a slow
@@ -205,11 +207,11 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
         p_exc = 0.0
         p_src = 0.0
         for s in range(spr_i.shape[0]):
-            i = np.uint64(spr_i[s])
+            si = np.uint64(spr_i[s])
             j = spr_j[s]
             ju = np.uint64(j)
-            dx = tmp[i]
-            dv = tmp[un + i]
+            dx = tmp[si]
+            dv = tmp[un + si]
             if j >= 0:
                 dx -= tmp[ju]
                 dv -= tmp[un + ju]
@@ -218,7 +220,7 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
                 dx -= spr_anchor[s, 1] + sa * (spr_anchor[s, 2] + sa * (0.5 * spr_anchor[s, 3]))
                 dv -= spr_anchor[s, 2] + sa * spr_anchor[s, 3]
             force = spring_damper(spr_k[s], spr_c[s], dx, dv)
-            f[i] -= force
+            f[si] -= force
             if j >= 0:
                 f[ju] += force
             p_diss += spr_c[s] * dv * dv
@@ -229,9 +231,9 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
                 d = np.uint64(m_dof[m, a])
                 lam += m_cf[m, a] * tmp[d]
                 lamd += m_cf[m, a] * tmp[un + d]
-            dang = np.uint64(m_ang[m])
-            theta = tmp[dang]
-            omega = tmp[un + dang]
+            ua = np.uint64(m_ang[m])
+            theta = tmp[ua]
+            omega = tmp[un + ua]
             ev, evd, _ = _te(m_te[m, 0], m_te[m, 1], m_te[m, 2], theta, omega, 0.0)
             if flags[0] and m_te[m, 3] != 0.0:  # per-tooth pitch deviations of either gear
                 pe, ped, _ = pitch_error(m_te, m, theta, omega, 0.0, tmp[m_rotg[m]], tmp[n + m_rotg[m]], 0.0)
@@ -280,10 +282,10 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
             tj = ti + 1
             if tj == nt:
                 tj = 0
-            ti = np.uint64(ti)
-            tj = np.uint64(tj)
-            slope = (m_tab[m, tj] - m_tab[m, ti]) / m_step[m]
-            km = m_tab[m, ti] + tf * (m_tab[m, tj] - m_tab[m, ti])
+            ui = np.uint64(ti)
+            uj = np.uint64(tj)
+            slope = (m_tab[m, uj] - m_tab[m, ui]) / m_step[m]
+            km = m_tab[m, ui] + tf * (m_tab[m, uj] - m_tab[m, ui])
             if m_damp_mode[m] == 1:
                 cm = m_damp[m] * km
             else:
@@ -298,8 +300,8 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
             p_diss += damp_force * lamd
             p_exc += 0.5 * slope * omega * fl * fl - force * evd
             if m_fric[m] > 0.0:
-                a1 = m_arm1[m, ti] + tf * (m_arm1[m, tj] - m_arm1[m, ti])
-                a2 = m_arm2[m, ti] + tf * (m_arm2[m, tj] - m_arm2[m, ti])
+                a1 = m_arm1[m, ui] + tf * (m_arm1[m, uj] - m_arm1[m, ui])
+                a2 = m_arm2[m, ui] + tf * (m_arm2[m, uj] - m_arm2[m, ui])
                 tp = -m_fric[m] * force * a1
                 tg = m_fric[m] * force * a2
                 f[m_rotp[m]] += tp
