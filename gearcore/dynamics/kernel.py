@@ -81,8 +81,8 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
     Records, at the end of each interval, the state, the accelerations, the mesh quantities
     (lambda, F, k, lambda_dot, lambda_ddot) and the source torques, each passed through the
     sensor filter (``f_sos`` second-order sections run at every sub-step on the channel's
-    mean over the sub-step, states ``f_z`` per recorded channel, its last row the last two
-    means; no sections: plain samples).  ``sub = 0`` records the outputs of
+    mean over the sub-step, states ``f_z`` of shape (sections + 1, 2, channels), its last
+    section row the last two means; no sections: plain samples).  ``sub = 0`` records the outputs of
     the current state, unfiltered, into row 0.  Stops early when the state stops being
     finite or a mesh deflection exceeds ``lam_limit``; returns the number of recorded
     samples and a status code.
@@ -516,11 +516,11 @@ class Recording:
 
 
 class Kernel:
-    """The named interface of the compiled model: one object instead of 29 positional arrays.
+    """The named interface of the compiled model: one object instead of 36 positional arguments.
 
     Attributes are the arrays of :data:`KERNEL_FIELDS` (degrees of freedom, springs with
-    their anchors, meshes, torque sources); :meth:`run` is the only caller of
-    :func:`integrate`.
+    their anchors, meshes, torque sources, the sensor filter) and of :data:`KERNEL_DERIVED`,
+    made here from them; :meth:`run` is the only caller of :func:`integrate` in Python.
     """
 
     def __init__(self, **arrays):
