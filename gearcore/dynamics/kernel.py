@@ -628,6 +628,18 @@ OUT_Q, OUT_V, OUT_ACC, OUT_COUPLING, OUT_SENSOR_Y, OUT_SENSOR_ACC, OUT_SENSOR_ME
 PORT_OK, PORT_CHANGED, PORT_DIVERGED, PORT_NONFINITE = range(4)
 
 
+@nb.njit(cache=CACHE, nogil=True, inline="always")
+def _copy_state(y, f_z, y_to, z_to):
+    """``y`` and ``f_z`` into ``y_to`` and ``z_to`` (same shapes): plain loops, as a slice
+    assignment costs more than these few numbers."""
+    for i in range(y.shape[0]):
+        y_to[i] = y[i]
+    for a in range(f_z.shape[0]):
+        for b in range(f_z.shape[1]):
+            for c in range(f_z.shape[2]):
+                z_to[a, b, c] = f_z[a, b, c]
+
+
 @nb.njit(**_JIT)
 def port_step(values, in_map, out_map, cache_k, cache_c, law_sources, filtered, y, time, step, h, sub,
               n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_anchor,
@@ -674,25 +686,14 @@ def port_step(values, in_map, out_map, cache_k, cache_c, law_sources, filtered, 
             s_par[law_sources + i, 0] = values[in_map[i, 0]]
             for j in range(4):
                 spr_anchor[i, j] = 0.0
-    # plain loops: a slice assignment costs more than these few numbers
-    for i in range(y.shape[0]):
-        y0[i] = y[i]
-    for a in range(f_z.shape[0]):
-        for b in range(f_z.shape[1]):
-            for c in range(f_z.shape[2]):
-                fz0[a, b, c] = f_z[a, b, c]
+    _copy_state(y, f_z, y0, fz0)
     _, status = integrate(y, time, h, sub, 1, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_anchor,
                           m_idx, m_coef, m_ang, m_n, m_tab, m_arm1, m_arm2, m_period, m_damp_mode, m_damp,
                           m_b, m_te, m_fric, m_rotp, m_rotg, s_dof, s_code, s_par, s_cw, s_ct, s_sign,
                           s_state, f_sos, f_z, m_cnt, m_dof, m_cf, m_step, flags,
                           out_y, out_acc, out_mesh, out_src, raw_y, raw_acc, raw_mesh, raw_src, 1e-3)
     if status == STATUS_DIVERGED:
-        for i in range(y.shape[0]):
-            y[i] = y0[i]
-        for a in range(f_z.shape[0]):
-            for b in range(f_z.shape[1]):
-                for c in range(f_z.shape[2]):
-                    f_z[a, b, c] = fz0[a, b, c]
+        _copy_state(y0, fz0, y, f_z)
         return PORT_DIVERGED
     if not filtered:  # the sensor off: the measured outputs are the raw ones
         for i in range(out_y.shape[1]):
