@@ -187,13 +187,13 @@ def test_concurrent_builds_and_a_corrupted_fmu(tmp_path):
 def test_a_second_ctrl_c_in_the_fmi_engine_does_not_blame_an_fmu(monkeypatch):
     # the second signal's KeyboardInterrupt is raised in whatever runs: inside an FMU's Python
     # code pythonfmu turns it into that FMU's failure, which the result then named as the cause
-    from gearcore.fmi import master
+    from gearcore.fmi import steploop
     from gearcore.scenario import run_scenario
 
-    step, calls = master.CoSimulation.step, []
+    run_samples, calls = steploop.run_samples, []
 
-    def interrupted_step(self, t, h, gathered=False):
-        calls.append(t)
+    def interrupted(*args):  # the master's compiled steps, a chunk of samples a call
+        calls.append(args[5])
         if len(calls) == 5:
             handler = signal.getsignal(signal.SIGINT)
             handler(signal.SIGINT, None)                 # the first Ctrl-C: recorded
@@ -201,11 +201,12 @@ def test_a_second_ctrl_c_in_the_fmi_engine_does_not_blame_an_fmu(monkeypatch):
                 handler(signal.SIGINT, None)             # the second, inside the FMU's code
             except KeyboardInterrupt:
                 pass                                     # pythonfmu: fmi2Fatal
-            raise master.FmuError("GearMesh FMU 'stage1': doStep at t = 0 s failed")
-        return step(self, t, h, gathered)
+            return 0, args[5], steploop.STEP, 0          # so the FMU's step failed
+        return run_samples(*args)
 
-    monkeypatch.setattr(master.CoSimulation, "step", interrupted_step)
+    monkeypatch.setattr(steploop, "run_samples", interrupted)
     with interrupt.handled():
         result = run_scenario("two_stage_spur", "healthy", "fmi", 0.002)
+    assert len(calls) == 5, calls  # the run went through the patched loop and stopped there
     assert result.partial and result.message.startswith("interrupted at t ="), result.message
     assert "FMU" not in result.message
