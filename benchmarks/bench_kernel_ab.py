@@ -102,7 +102,8 @@ def bodies(base, system, rounds: int) -> None:
     calls = 2000
     print("body FMU step (port_step_packed), µs, least of the runs (median):", flush=True)
     for name in cs.bodies:
-        _, _, (_, ls, filt, step, h, sub, n), m, arrays, *_ = next(iter(slaves[name]._fast.values()))
+        _, _, (_, ls, filt, step, h, sub, n), m, keep, *_ = next(iter(slaves[name]._fast.values()))
+        arrays = keep[0]  # port_entry.Armed.keep: (port_step's arguments, the packed scalars)
         runs = {}
         for tag, module in (("base", base), ("this", this)):
             mc = copy.deepcopy(m)  # each kernel on its own copy of the state
