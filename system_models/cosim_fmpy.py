@@ -126,15 +126,24 @@ def cosimulate(system, fs, duration, fmu_dir=DEFAULT_FMU_DIR, fmu_files=None, ga
         gets = {s: (fmus[s].dll.fmi2GetReal, fmus[s].component, (fmi2ValueReference * len(v))(*v), len(v),
                     (fmi2Real * len(v)).from_buffer(values, 8 * offset[s]))
                 for s, v in reads.items()}
+        # every destination's inputs side by side in a second buffer, gathered from the first
+        # in one numpy call a Jacobi step (Gauss-Seidel: each destination's just before its set)
+        pairs = {d: [(dv, s, offset[s] + reads[s].index(sv)) for s, sv, dd, dv in wires if dd == d]
+                 for d in dict.fromkeys(d for _, _, d, _ in wires)}
+        inputs = (fmi2Real * sum(map(len, pairs.values())))()
+        inbuffer = np.ctypeslib.as_array(inputs)
+        everywhere = np.array([i for p in pairs.values() for _, _, i in p])  # inbuffer = buffer[everywhere]
         sets = {}  # destination -> (fmi2SetReal, component, its input vrs, count, values, their view,
         #                            their positions in the buffer)
         sources = {}  # destination -> the FMUs it reads from (Gauss-Seidel reads them just before)
-        for d in dict.fromkeys(d for _, _, d, _ in wires):
-            pairs = [(dv, s, offset[s] + reads[s].index(sv)) for s, sv, dd, dv in wires if dd == d]
-            into = (fmi2Real * len(pairs))()
-            sets[d] = (fmus[d].dll.fmi2SetReal, fmus[d].component, (fmi2ValueReference * len(pairs))(*[dv for dv, _, _ in pairs]),
-                       len(pairs), into, np.ctypeslib.as_array(into), np.array([i for _, _, i in pairs]))
-            sources[d] = list(dict.fromkeys(s for _, s, _ in pairs))
+        start = 0
+        for d, p in pairs.items():
+            m = len(p)
+            sets[d] = (fmus[d].dll.fmi2SetReal, fmus[d].component, (fmi2ValueReference * m)(*[dv for dv, _, _ in p]),
+                       m, (fmi2Real * m).from_buffer(inputs, 8 * start), inbuffer[start:start + m],
+                       np.array([i for _, _, i in p]))
+            sources[d] = list(dict.fromkeys(s for _, s, _ in p))
+            start += m
         steps = {name: (fmu.dll.fmi2DoStep, fmu.component) for name, fmu in fmus.items()}
 
         def failed(call, name, status):
@@ -181,8 +190,8 @@ def cosimulate(system, fs, duration, fmu_dir=DEFAULT_FMU_DIR, fmu_files=None, ga
                         failed("fmi2GetReal", s, status)
                 for m in dte:
                     dte[m][k] = buffer[first[m]]
-                for d, (put, c, vrs, count, into, view, where) in sets.items():
-                    np.take(buffer, where, out=view)
+                np.take(buffer, everywhere, out=inbuffer)
+                for d, (put, c, vrs, count, into, _, _) in sets.items():
                     status = put(c, vrs, count, into)
                     if status > fmi2Warning:
                         failed("fmi2SetReal", d, status)
