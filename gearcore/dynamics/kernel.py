@@ -13,42 +13,19 @@ run can be checked for its energy balance.
 
 from __future__ import annotations
 
-import hashlib
 import math
 from pathlib import Path
 
 import numba as nb
 import numpy as np
 
-from ..base.jit import CACHE
+from ..base.jit import CACHE, drop_stale_cache, pointer
 from .laws import LAW_CURVE, curve_torque, fluctuation, mesh_force, pitch_error, spring_damper, torque_law
 
 
-def _invalidate_stale_cache() -> None:
-    """Drop numba's cached kernel when laws.py or this file changed.
-
-    numba keys a cached function on its own source file only, so a change in the inlined
-    component laws would silently keep running the old compiled kernel.  A stamp of both
-    files' contents next to the cache forces a recompile when either changes.
-    """
-    if not CACHE:  # numba neither reads nor writes its cache (gearcore.base.jit)
-        return
-    here = Path(__file__).resolve()
-    cache = here.parent / "__pycache__"
-    digest = hashlib.sha256(here.read_bytes() + (here.parent / "laws.py").read_bytes()).hexdigest()
-    stamp = cache / "kernel.laws.stamp"
-    try:
-        if stamp.is_file() and stamp.read_text() == digest:
-            return
-        cache.mkdir(exist_ok=True)
-        for f in list(cache.glob("kernel.*.nbi")) + list(cache.glob("kernel.*.nbc")):
-            f.unlink()
-        stamp.write_text(digest)
-    except OSError:  # read-only install: numba then caches elsewhere and keys on mtime
-        pass
-
-
-_invalidate_stale_cache()
+# numba keys a cached function on its own source file only: a change in the inlined
+# component laws must drop the cached kernel too
+drop_stale_cache(__file__, Path(__file__).resolve().parent / "laws.py")
 
 _JIT = dict(cache=CACHE, nogil=True)
 
@@ -744,17 +721,6 @@ def port_step(values, in_map, out_map, cache_k, cache_c, law_sources, filtered, 
 # pack_port_arrays, and rebuilds each as a view of the same memory, so the compiled call
 # unboxes one array; the arithmetic is port_step's, on the same arrays.
 
-@nb.extending.intrinsic
-def _address(typingctx, addr):
-    """The integer ``addr`` as a void pointer (for nb.carray)."""
-    from numba.core import cgutils, types
-
-    def codegen(context, builder, sig, args):
-        return builder.inttoptr(args[0], cgutils.voidptr_t)
-
-    return types.voidptr(types.int64), codegen
-
-
 #: (dtype, ndim) of port_step's array arguments, in its order, its scalars left out.
 PORT_ARRAYS = ((np.float64, 1), (np.int64, 2), (np.int64, 2), (np.float64, 1), (np.float64, 1), (np.float64, 1),
                (np.float64, 1), (np.int64, 1), (np.int64, 1), (np.float64, 1), (np.float64, 1),
@@ -788,27 +754,27 @@ def pack_port_arrays(arrays):
 
 @nb.njit(**_JIT)
 def _f1(p, r):
-    return nb.carray(_address(p[r, 0]), (p[r, 1],), np.float64)
+    return nb.carray(pointer(p[r, 0]), (p[r, 1],), np.float64)
 
 
 @nb.njit(**_JIT)
 def _f2(p, r):
-    return nb.carray(_address(p[r, 0]), (p[r, 1], p[r, 2]), np.float64)
+    return nb.carray(pointer(p[r, 0]), (p[r, 1], p[r, 2]), np.float64)
 
 
 @nb.njit(**_JIT)
 def _f3(p, r):
-    return nb.carray(_address(p[r, 0]), (p[r, 1], p[r, 2], p[r, 3]), np.float64)
+    return nb.carray(pointer(p[r, 0]), (p[r, 1], p[r, 2], p[r, 3]), np.float64)
 
 
 @nb.njit(**_JIT)
 def _i1(p, r):
-    return nb.carray(_address(p[r, 0]), (p[r, 1],), np.int64)
+    return nb.carray(pointer(p[r, 0]), (p[r, 1],), np.int64)
 
 
 @nb.njit(**_JIT)
 def _i2(p, r):
-    return nb.carray(_address(p[r, 0]), (p[r, 1], p[r, 2]), np.int64)
+    return nb.carray(pointer(p[r, 0]), (p[r, 1], p[r, 2]), np.int64)
 
 
 @nb.njit(**_JIT)
