@@ -20,7 +20,8 @@ import numba as nb
 import numpy as np
 
 from ..base.jit import CACHE, drop_stale_cache, pointer
-from .laws import LAW_CURVE, curve_torque, fluctuation, mesh_force, pitch_error, spring_damper, torque_law
+from .laws import (LAW_CURVE, curve_torque, fluctuation, mesh_force, periodic_position, pitch_error, spring_damper,
+                   torque_law)
 
 
 # numba keys a cached function on its own source file only: a change in the inlined
@@ -226,39 +227,23 @@ def integrate(y, t0, h, sub, n_out, n, inv_m, spr_i, spr_j, spr_k, spr_c, spr_an
             # these were on the chain from one RK4 stage to the next, and the check is not (a
             # branch the processor predicts).  A wrong guess (a node or a period boundary
             # crossed, the first evaluation of a call: 2.5 % of them on two_stage_spur) takes
-            # the pass again with the exact k and i; theta = 0 always does (-0.0 and 0.0
-            # reduce differently).  Either way the numbers are periodic_position's.
+            # periodic_position itself; theta = 0 always does (-0.0 and 0.0 reduce
+            # differently).  Either way the numbers are periodic_position's: a guess that
+            # holds is its k and, in the table's range, its unclamped i.
             per = m_period[m]
             nt = m_n[m]
-            fk = kfl[m]
             ti = kti[m]
-            exact = False
-            while True:
-                ar = theta - per * fk
-                pos = ar / m_step[m]
-                if exact:
-                    ti = int(pos)
-                    if ti >= nt:
-                        ti = nt - 1
-                    if ti < 0:  # only a non-finite angle: a node index rather than a read outside the table
-                        ti = 0
-                    break
-                q = np.floor(theta / per)
-                ii = int(pos)
-                if ii >= nt:
-                    ii = nt - 1
-                if ii < 0:
-                    ii = 0
-                if q == fk and ii == ti and theta != 0.0:
-                    break
-                fk = q
+            pos = (theta - per * kfl[m]) / m_step[m]
+            q = np.floor(theta / per)
+            if q == kfl[m] and int(pos) == ti and theta != 0.0:
+                tf = pos - ti
+                tj = ti + 1
+                if tj == nt:
+                    tj = 0
+            else:
+                ti, tj, tf = periodic_position(nt, m_step[m], per, theta)
                 kfl[m] = q
-                exact = True
-            kti[m] = ti
-            tf = pos - ti
-            tj = ti + 1
-            if tj == nt:
-                tj = 0
+                kti[m] = ti
             ui = np.uint64(ti)
             uj = np.uint64(tj)
             slope = (m_tab[m, uj] - m_tab[m, ui]) / m_step[m]

@@ -77,9 +77,9 @@ def periodic_lookup(tables, row, n, period, angle):
 def periodic_position(n, step, period, angle):
     """Where ``angle`` falls in a periodic table of ``n`` nodes ``step`` apart (``period = n
     step``): the segment's nodes ``i``, ``j`` (``j`` wraps to 0) and the fraction ``f`` of
-    the segment, for :func:`periodic_lookup`.  The kernel computes the same numbers inline
+    the segment, for :func:`periodic_lookup` and for the kernel
     (``gearcore.dynamics.kernel.integrate``: several tables at one angle, ``step`` once per
-    run, the period count and segment guessed from the evaluation before and checked).
+    run), which calls it when its guess from the evaluation before does not hold.
     """
     # np.floor keeps the float (math.floor goes through an int and back, on the critical path)
     a = angle - period * np.floor(angle / period)
