@@ -15,32 +15,21 @@ from __future__ import annotations
 
 import os
 
+import numba as nb
+from numba.core import cgutils, types
+
 #: True unless the environment variable ``GEARCOSIM_NUMBA_CACHE`` is ``0``.
 CACHE = os.environ.get("GEARCOSIM_NUMBA_CACHE", "1").strip() != "0"
 
 
-def _pointer_intrinsic():
-    import numba as nb
-    from numba.core import cgutils, types
+@nb.extending.intrinsic
+def pointer(typingctx, addr):
+    """The integer ``addr`` as a void pointer, in compiled code (for ``numba.carray``)."""
 
-    @nb.extending.intrinsic
-    def pointer(typingctx, addr):
-        """The integer ``addr`` as a void pointer, in compiled code (for ``numba.carray``)."""
+    def codegen(context, builder, sig, args):
+        return builder.inttoptr(args[0], cgutils.voidptr_t)
 
-        def codegen(context, builder, sig, args):
-            return builder.inttoptr(args[0], cgutils.voidptr_t)
-
-        return types.voidptr(types.int64), codegen
-
-    return pointer
-
-
-def __getattr__(name):
-    # numba is imported only by the modules that compile something, not with this one
-    if name == "pointer":
-        globals()["pointer"] = _pointer_intrinsic()
-        return globals()["pointer"]
-    raise AttributeError(name)
+    return types.voidptr(types.int64), codegen
 
 
 def drop_stale_cache(module: str, *dependencies: str) -> None:

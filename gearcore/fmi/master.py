@@ -240,7 +240,7 @@ class CoSimulation:
                    for get, cs, va, n, buf, put, cd, vb, _, _ in self._pre], 8),
             table([(a(get), a(comp), a(vrs), n, a(view)) for get, comp, vrs, n, view, _ in self._gets], 5),
             table([(a(put), a(comp), a(vrs), n, a(buf), idx.ctypes.data)
-                   for put, comp, vrs, n, buf, _, idx, _ in self._sets], 6),
+                   for put, comp, vrs, n, buf, idx, _ in self._sets], 6),
             table([(a(do_step), a(comp)) for _, do_step, comp in self._steppers], 2),
             self.gathered)
 
@@ -255,7 +255,7 @@ class CoSimulation:
             inst = self._gets[row][5]
             raise FmuError(f"{inst.kind} FMU '{inst.name}': fmi2GetReal failed")
         if kind == L.SET:
-            inst = self._sets[row][7]
+            inst = self._sets[row][6]
             raise FmuError(f"{inst.kind} FMU '{inst.name}': fmi2SetReal failed")
         self._failed(self._steppers[row][0], t)
 
@@ -296,8 +296,8 @@ class CoSimulation:
             fmu = self.instances[dst].fmu
             buf = (fmi2Real * len(pairs))()
             self._sets.append((fmu.dll.fmi2SetReal, fmu.component, (fmi2ValueReference * len(pairs))(*[v for v, _ in pairs]),
-                               len(pairs), buf, np.ctypeslib.as_array(buf),
-                               np.array([i for _, i in pairs], dtype=np.int64), self.instances[dst]))
+                               len(pairs), buf, np.array([i for _, i in pairs], dtype=np.int64),
+                               self.instances[dst]))
         self.record_index = {col: where(inst, self.instances[inst].vr[var]) for col, (inst, var) in record_plan.items()}
 
     def gather(self):

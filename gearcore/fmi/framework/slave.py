@@ -517,10 +517,10 @@ class GearcoreSlave(Fmi2Slave):
         sh.flags[sh.NFAST] = 0
         if not entries:
             return
-        for k, (h, block, entry) in enumerate(entries):
+        for k, (h, block, _) in enumerate(entries):
             sh.fast_h[k] = h
             sh.fast_arg[k] = block.ctypes.data
-            sh.fast_fn[0] = entry
+        sh.fast_fn[0] = entries[0][2]  # one function (gearcore.dynamics.port_entry) for every size
         sh.flags[sh.NFAST] = len(entries)
 
     def _disarm(self):

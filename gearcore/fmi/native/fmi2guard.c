@@ -169,6 +169,7 @@ typedef struct Handle {
 typedef int64_t (*FastStep)(int64_t);
 #define FAST_SLOTS 4
 #define FAST_OK 1
+#define FAST_LAST 4 /* PORT_NONFINITE + 1: the codes the slave takes over */
 
 /**
  * The values the host gets and sets, shared with the slave (see "values without Python"
@@ -1121,7 +1122,7 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolea
         s = fmi2OK;
     } else { /* the slave decides, told what the compiled step found (it leaves no trace but
               * the outputs of a non-finite step, which the slave then checks and reports) */
-        if (i->sh) i->sh->ran = (int32_t)(ran > 0 && ran < 100 ? ran : 0);
+        if (i->sh) i->sh->ran = (int32_t)(ran > FAST_OK && ran <= FAST_LAST ? ran : 0);
         s = inner_status(i, "fmi2DoStep", i->mod->fn.DoStep(i->inner, t, h, noSetPrior));
         if (i->sh) i->sh->ran = 0;
     }
